@@ -1,0 +1,296 @@
+"""Bind once, deform every frame: the layer between the coordinates and a host.
+
+``bind`` precomputes the one matrix a frame needs (``m x n`` for cage
+methods, ``m x p`` for control-point methods) and returns a deformer whose
+``deform(targets)`` is one matrix-vector product.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import cauchy_green as cg
+from .geometry import Cage, as_points, check_distinct, check_inside, make_cage
+
+CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
+CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
+METHODS = CAGE_METHODS + CONTROL_METHODS
+
+# The largest matrix a bind may store unless the caller raises the limit.
+DEFAULT_MEMORY_LIMIT = 1 << 30
+
+
+@dataclass
+class Deformer:
+    """A bound deformation: ``deform(targets) = matrix @ targets (+ offset)``.
+
+    ``matrix`` is complex for conformal methods and real for the real
+    barycentric baselines (mean-value, harmonic, affine MLS), whose targets
+    are then multiplied as an ``(k, 2)`` real array.  ``offset`` is only set
+    where the map is affine rather than linear in the targets (one control
+    point: a pure translation; none: the identity).
+    """
+
+    method: str
+    matrix: np.ndarray
+    rest_targets: np.ndarray
+    offset: np.ndarray | None = None
+    n_derivatives: int = 0
+    rest_derivatives: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    bind_seconds: float = 0.0
+    params: dict = field(default_factory=dict)
+
+    @property
+    def n_points(self) -> int:
+        return self.matrix.shape[0]
+
+    @property
+    def n_targets(self) -> int:
+        return self.rest_targets.size
+
+    @property
+    def nbytes(self) -> int:
+        extra = 0 if self.offset is None else self.offset.nbytes
+        return self.matrix.nbytes + extra
+
+    def _check_targets(self, targets, count, name):
+        values = as_points(targets, name)
+        if values.size != count:
+            raise ValueError(
+                f"{name}: expected {count} value(s), one per "
+                f"{'cage vertex' if self.method in CAGE_METHODS else 'control point'}"
+                f", got {values.size}"
+            )
+        return values
+
+    def deform(self, targets, derivatives=None) -> np.ndarray:
+        """Deformed points ``(m,)`` for target cage vertices or control positions.
+
+        ``derivatives`` (P2P bound with ``derivative_targets``) are the
+        target values of ``g'`` at the constrained control points,
+        ``s * exp(i * theta)``; they default to 1 (no rotation, no scale).
+        """
+        values = self._check_targets(targets, self.n_targets, "targets")
+        if self.n_derivatives:
+            if derivatives is None:
+                derivatives = self.rest_derivatives
+            values = np.concatenate(
+                [values, self._check_targets(derivatives, self.n_derivatives, "derivatives")]
+            )
+        elif derivatives is not None:
+            raise ValueError(
+                "derivatives: this deformer was bound without derivative_targets; "
+                "rebind with derivative_targets to constrain rotation and scale"
+            )
+        if np.iscomplexobj(self.matrix):
+            result = self.matrix @ values.astype(self.matrix.dtype)
+        else:
+            xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
+            moved = self.matrix @ xy
+            result = moved[:, 0] + 1j * moved[:, 1]
+        if self.offset is not None:
+            result += self.offset
+        return result
+
+
+@dataclass
+class CallableDeformer(Deformer):
+    """A deformer that is not one matrix product (rigid MLS): ``engine.deform``."""
+
+    engine: object = None
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.engine.nbytes)
+
+    def deform(self, targets, derivatives=None) -> np.ndarray:
+        if derivatives is not None:
+            raise ValueError("derivatives: rigid MLS takes no derivative targets")
+        values = self._check_targets(targets, self.n_targets, "targets")
+        return self.engine.deform(values)
+
+
+def _storage_dtypes(dtype):
+    complex_dtype = np.dtype(dtype)
+    if complex_dtype not in (np.complex64, np.complex128):
+        raise ValueError(f"dtype must be complex64 or complex128, got {complex_dtype}")
+    real_dtype = np.float32 if complex_dtype == np.complex64 else np.float64
+    return complex_dtype, np.dtype(real_dtype)
+
+
+def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> None:
+    need = m * k * itemsize
+    if need > limit:
+        raise ValueError(
+            f"bind: the {method} matrix for {m} points x {k} columns needs "
+            f"{need / 2**20:.0f} MiB, over the limit of {limit / 2**20:.0f} MiB; "
+            "use fewer mesh vertices, a cage with fewer points, a control-point "
+            "method (P2P stores one column per control point), or raise memory_limit"
+        )
+
+
+def _cauchy_green_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray):
+    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``) in internal column order."""
+
+    def work(rows):
+        C, _ = cg._coordinates_chunk(cage, rows)
+        return C if right is None else C @ right
+
+    return cg.map_chunks(cage, z, work, out)
+
+
+def bind(
+    method: str,
+    cage,
+    points,
+    control_points=None,
+    *,
+    dtype=np.complex64,
+    memory_limit: int = DEFAULT_MEMORY_LIMIT,
+    allow_outside: bool = False,
+    **params,
+) -> Deformer:
+    """Precompute a deformer for ``points`` inside ``cage``.
+
+    ``method`` is one of ``METHODS``.  Cage methods take targets for the
+    cage vertices (in the caller's order); control methods take targets for
+    ``control_points``.  Extra ``params`` go to the method: ``smoothness``,
+    ``samples_per_edge``, ``exact`` and ``derivative_targets`` for P2P,
+    ``samples_per_edge`` for Szegő, ``alpha`` for MLS, ``resolution`` for
+    harmonic.  Points outside the cage are refused unless ``allow_outside``.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    started = time.perf_counter()
+    complex_dtype, real_dtype = _storage_dtypes(dtype)
+    z = as_points(points, "points")
+    needs_cage = method in CAGE_METHODS or method == "p2p"
+    cage = make_cage(cage) if (needs_cage or cage is not None) else None
+    if needs_cage and not allow_outside:
+        check_inside(cage, z, "points")
+    controls = None
+    if method in CONTROL_METHODS:
+        controls = as_points([] if control_points is None else control_points, "control_points")
+        scale = cage.scale if cage is not None else _points_scale(controls, z)
+        check_distinct(controls, scale, "control_points")
+        if cage is not None:
+            check_inside(cage, controls, "control_points")
+    elif control_points is not None:
+        raise ValueError(f"control_points: the {method} method is driven by the cage alone")
+
+    builder = _BUILDERS[method]
+    deformer = builder(
+        cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,
+        real_dtype=real_dtype, memory_limit=memory_limit, params=params,
+    )
+    deformer.bind_seconds = time.perf_counter() - started
+    deformer.params = dict(params)
+    return deformer
+
+
+def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
+    everything = np.concatenate([controls, z])
+    return float(np.hypot(np.ptp(everything.real), np.ptp(everything.imag))) if everything.size else 1.0
+
+
+def _no_params(method: str, params: dict, allowed=()):
+    unknown = set(params) - set(allowed)
+    if unknown:
+        raise ValueError(
+            f"{method}: unknown parameter(s) {', '.join(sorted(unknown))}; "
+            f"it accepts {', '.join(allowed) or 'none'}"
+        )
+
+
+def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, params, **_):
+    _no_params("cauchy_green", params)
+    _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
+    matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
+    _cauchy_green_times(cage, z, None, matrix)
+    return Deformer("cauchy_green", cage.to_caller(matrix), cage.to_caller(cage.vertices))
+
+
+def _bind_szego(*, cage, z, complex_dtype, memory_limit, params, **_):
+    from .szego import szego_correction
+
+    _no_params("szego", params, ("samples_per_edge",))
+    _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
+    M = szego_correction(cage, internal_order=True, **params)
+    matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
+    _cauchy_green_times(cage, z, M, matrix)
+    return Deformer("szego", cage.to_caller(matrix), cage.to_caller(cage.vertices))
+
+
+def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, params, **_):
+    from .p2p import p2p_correction
+
+    _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
+    p = controls.size
+    if p == 0:
+        return Deformer("p2p", np.zeros((z.size, 0), complex_dtype), controls, offset=z.astype(complex_dtype))
+    N, derivative_index = p2p_correction(cage, controls, internal_order=True, **params)
+    if N is None:
+        # One control point and no derivative constraint: a pure translation.
+        matrix = np.ones((z.size, 1), complex_dtype)
+        return Deformer("p2p", matrix, controls, offset=(z - controls[0]).astype(complex_dtype))
+    k = N.shape[1]
+    _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
+    matrix = np.empty((z.size, k), dtype=complex_dtype)
+    _cauchy_green_times(cage, z, N, matrix)
+    q = derivative_index.size
+    return Deformer(
+        "p2p", matrix, controls, n_derivatives=q,
+        rest_derivatives=np.ones(q, complex),
+    )
+
+
+def _bind_mls(kind):
+    def build(*, z, controls, complex_dtype, real_dtype, memory_limit, params, **_):
+        from . import mls
+
+        _no_params(f"mls_{kind}", params, ("alpha",))
+        if controls.size == 0:
+            raise ValueError(f"control_points: MLS {kind} needs at least one control point")
+        itemsize = real_dtype.itemsize if kind == "affine" else complex_dtype.itemsize
+        _check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
+                      itemsize, memory_limit, f"MLS {kind}")
+        if kind == "rigid":
+            engine = mls.RigidMLS(controls, z, dtype=complex_dtype, **params)
+            return CallableDeformer("mls_rigid", np.zeros((z.size, 0), complex_dtype), controls, engine=engine)
+        weights = mls.mls(controls, z, kind=kind, **params)
+        dtype = real_dtype if kind == "affine" else complex_dtype
+        return Deformer(f"mls_{kind}", weights.astype(dtype), controls)
+
+    return build
+
+
+def _bind_real(name):
+    def build(*, cage, z, real_dtype, memory_limit, params, **_):
+        from . import harmonic, mean_value
+
+        _check_memory(z.size, cage.n, real_dtype.itemsize, memory_limit, name)
+        if name == "mean_value":
+            _no_params(name, params)
+            weights = mean_value.mean_value(cage, z)
+        else:
+            _no_params(name, params, ("resolution",))
+            weights = harmonic.harmonic(cage, z, **params)
+        # The baselines return caller order already (they take the Cage).
+        return Deformer(name, weights.astype(real_dtype), cage.to_caller(cage.vertices))
+
+    return build
+
+
+_BUILDERS = {
+    "cauchy_green": _bind_cauchy_green,
+    "szego": _bind_szego,
+    "p2p": _bind_p2p,
+    "mls_similarity": _bind_mls("similarity"),
+    "mls_rigid": _bind_mls("rigid"),
+    "mls_affine": _bind_mls("affine"),
+    "mean_value": _bind_real("mean_value"),
+    "harmonic": _bind_real("harmonic"),
+}

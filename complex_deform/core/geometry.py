@@ -1,0 +1,277 @@
+"""Input checking and small polygon utilities shared by every method.
+
+Everything here works on complex NumPy arrays; an ``(n, 2)`` real array is
+accepted wherever points are expected.  Checks raise ``ValueError`` with a
+message that says what is wrong and what to do about it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# Relative tolerances, scaled by the cage's size (its bounding-box diagonal).
+EDGE_LENGTH_TOL = 1e-9
+COINCIDENT_TOL = 1e-9
+AREA_TOL = 1e-12
+
+
+def as_points(values, name: str = "points") -> np.ndarray:
+    """Return ``values`` as a 1-D complex128 array, checking shape and finiteness."""
+    array = np.asarray(values)
+    if array.dtype == object:
+        raise ValueError(f"{name}: expected numbers, got Python objects")
+    if np.iscomplexobj(array):
+        array = array.astype(np.complex128, copy=False)
+        if array.ndim == 0:
+            array = array.reshape(1)
+        if array.ndim != 1:
+            raise ValueError(
+                f"{name}: a complex array must be 1-D, got shape {array.shape}"
+            )
+    else:
+        array = np.asarray(array, dtype=np.float64)
+        if array.ndim == 1 and array.shape == (2,):
+            array = array.reshape(1, 2)
+        if array.ndim != 2 or array.shape[1] != 2:
+            raise ValueError(
+                f"{name}: expected complex numbers or an (n, 2) array of x, y, "
+                f"got shape {array.shape}"
+            )
+        array = array[:, 0] + 1j * array[:, 1]
+    bad = ~np.isfinite(array)
+    if bad.any():
+        where = np.flatnonzero(bad)
+        raise ValueError(
+            f"{name}: {where.size} value(s) are NaN or infinite "
+            f"(first at index {where[0]}); fix the input before binding"
+        )
+    return array
+
+
+def signed_area(polygon: np.ndarray) -> float:
+    """Shoelace area: positive for a counter-clockwise polygon."""
+    nxt = np.roll(polygon, -1)
+    return 0.5 * float(np.sum((np.conj(polygon) * nxt).imag))
+
+
+def polygon_scale(polygon: np.ndarray) -> float:
+    """Bounding-box diagonal: the length that tolerances are relative to."""
+    return float(
+        np.hypot(np.ptp(polygon.real), np.ptp(polygon.imag))
+    ) or 1.0
+
+
+def _segments_intersect(p1, p2, q1, q2, eps):
+    """Vectorised proper-or-touching intersection test of segments p and q."""
+
+    def cross(a, b):
+        return (np.conj(a) * b).imag
+
+    d1 = cross(q2 - q1, p1 - q1)
+    d2 = cross(q2 - q1, p2 - q1)
+    d3 = cross(p2 - p1, q1 - p1)
+    d4 = cross(p2 - p1, q2 - p1)
+    proper = (d1 * d2 < -eps) & (d3 * d4 < -eps)
+
+    def on_segment(a, b, c, d):
+        # c lies on segment a-b (collinear within eps and inside the box).
+        t = ((np.conj(b - a) * (c - a)).real) / np.maximum(np.abs(b - a) ** 2, 1e-300)
+        return (np.abs(d) <= eps) & (t >= 0) & (t <= 1)
+
+    touching = (
+        on_segment(q1, q2, p1, d1)
+        | on_segment(q1, q2, p2, d2)
+        | on_segment(p1, p2, q1, d3)
+        | on_segment(p1, p2, q2, d4)
+    )
+    return proper | touching
+
+
+def find_self_intersection(polygon: np.ndarray):
+    """Return a pair of edge indices that cross, or ``None`` for a simple polygon."""
+    n = polygon.size
+    a = polygon
+    b = np.roll(polygon, -1)
+    eps = (polygon_scale(polygon) ** 2) * 1e-12
+    for i in range(n):
+        # Non-adjacent edges j > i; edge n-1 is adjacent to edge 0.
+        j = np.arange(i + 2, n if i > 0 else n - 1)
+        if j.size == 0:
+            continue
+        hits = _segments_intersect(a[i], b[i], a[j], b[j], eps)
+        if hits.any():
+            return i, int(j[np.argmax(hits)])
+    return None
+
+
+@dataclass(frozen=True)
+class Cage:
+    """A checked simple polygon, held counter-clockwise.
+
+    ``vertices`` are counter-clockwise; ``order`` maps them back to the
+    caller's vertex order: caller column ``k`` is internal column ``order[k]``.
+    """
+
+    vertices: np.ndarray
+    order: np.ndarray
+    was_clockwise: bool
+
+    @property
+    def n(self) -> int:
+        return self.vertices.size
+
+    @property
+    def scale(self) -> float:
+        return polygon_scale(self.vertices)
+
+    @property
+    def edges(self) -> np.ndarray:
+        """``A_e = z_{e+1} - z_e`` for the edge leaving vertex ``e``."""
+        return np.roll(self.vertices, -1) - self.vertices
+
+    @property
+    def area(self) -> float:
+        return signed_area(self.vertices)
+
+    @property
+    def perimeter(self) -> float:
+        return float(np.abs(self.edges).sum())
+
+    @property
+    def length(self) -> float:
+        """The cage's characteristic length, sqrt(area), used to make parameters scale-free."""
+        return float(np.sqrt(self.area))
+
+    def to_caller(self, columns: np.ndarray) -> np.ndarray:
+        """Reorder the last axis from internal (counter-clockwise) to caller order."""
+        return columns[..., self.order]
+
+    def from_caller(self, values: np.ndarray) -> np.ndarray:
+        """Reorder per-vertex values given in caller order to internal order."""
+        internal = np.empty_like(values)
+        internal[self.order] = values
+        return internal
+
+
+def make_cage(cage) -> Cage:
+    """Check a polygon and return it counter-clockwise with its column order.
+
+    Raises ``ValueError`` for fewer than three vertices, NaN or infinite
+    coordinates, repeated consecutive vertices (zero-length edges, including
+    a last vertex that repeats the first), zero area and self-intersections.
+    """
+    if isinstance(cage, Cage):
+        return cage
+    vertices = as_points(cage, "cage")
+    n = vertices.size
+    if n < 3:
+        raise ValueError(
+            f"cage: a polygon needs at least 3 vertices, got {n}; "
+            "draw a closed curve around the shape"
+        )
+    scale = polygon_scale(vertices)
+    lengths = np.abs(np.roll(vertices, -1) - vertices)
+    short = np.flatnonzero(lengths <= EDGE_LENGTH_TOL * scale)
+    if short.size:
+        i = int(short[0])
+        closing = " (the last vertex repeats the first: leave it out, the cage closes itself)" if i == n - 1 else ""
+        raise ValueError(
+            f"cage: {short.size} zero-length edge(s); vertices {i} and {(i + 1) % n} "
+            f"coincide{closing}; remove the duplicate vertices"
+        )
+    area = signed_area(vertices)
+    if abs(area) <= AREA_TOL * scale * scale:
+        raise ValueError(
+            "cage: the polygon has zero area (its vertices are collinear); "
+            "the cage must enclose the shape"
+        )
+    crossing = find_self_intersection(vertices)
+    if crossing is not None:
+        i, j = crossing
+        raise ValueError(
+            f"cage: the polygon intersects itself (edge {i}-{(i + 1) % n} meets "
+            f"edge {j}-{(j + 1) % n}); untangle the cage so that it is a simple "
+            "closed curve"
+        )
+    if area > 0:
+        return Cage(vertices, np.arange(n), False)
+    # Clockwise: reverse internally; caller vertex k sits at internal n-1-k.
+    return Cage(vertices[::-1].copy(), np.arange(n)[::-1].copy(), True)
+
+
+def winding_numbers(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """Winding number of the polygon around each point (crossing-number test).
+
+    Points exactly on the boundary get an arbitrary answer here; callers that
+    care use :func:`boundary_distance` as well.
+    """
+    z = np.asarray(z, dtype=np.complex128)
+    a = polygon[None, :]
+    b = np.roll(polygon, -1)[None, :]
+    out = np.empty(z.size, dtype=np.int64)
+    for start in range(0, z.size, chunk):
+        p = z[start:start + chunk, None]
+        upward = (a.imag <= p.imag) & (b.imag > p.imag)
+        downward = (a.imag > p.imag) & (b.imag <= p.imag)
+        side = ((np.conj(b - a) * (p - a)).imag)
+        out[start:start + chunk] = (
+            np.sum(upward & (side > 0), axis=1) - np.sum(downward & (side < 0), axis=1)
+        )
+    return out
+
+
+def boundary_distance(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """Euclidean distance from each point to the polygon's boundary."""
+    z = np.asarray(z, dtype=np.complex128)
+    a = polygon[None, :]
+    edge = (np.roll(polygon, -1) - polygon)[None, :]
+    length2 = np.abs(edge) ** 2
+    out = np.empty(z.size, dtype=np.float64)
+    for start in range(0, z.size, chunk):
+        p = z[start:start + chunk, None]
+        t = np.clip((np.conj(edge) * (p - a)).real / length2, 0.0, 1.0)
+        out[start:start + chunk] = np.abs(p - (a + t * edge)).min(axis=1)
+    return out
+
+
+def inside_mask(polygon: np.ndarray, z: np.ndarray, boundary_tol: float = 0.0) -> np.ndarray:
+    """True for points inside the polygon or within ``boundary_tol`` of its boundary."""
+    inside = winding_numbers(polygon, z) != 0
+    if boundary_tol > 0 and not inside.all():
+        outside = np.flatnonzero(~inside)
+        inside[outside] = boundary_distance(polygon, z[outside]) <= boundary_tol
+    return inside
+
+
+def check_inside(cage: Cage, z: np.ndarray, name: str, allow_boundary: bool = True) -> None:
+    """Raise ``ValueError`` naming how many points of ``z`` lie outside the cage and where."""
+    tol = 1e-9 * cage.scale if allow_boundary else 0.0
+    inside = inside_mask(cage.vertices, z, tol)
+    if not allow_boundary:
+        inside &= boundary_distance(cage.vertices, z) > 1e-9 * cage.scale
+    if inside.all():
+        return
+    bad = np.flatnonzero(~inside)
+    first = z[bad[0]]
+    where = "outside" if allow_boundary else "outside or on the boundary of"
+    raise ValueError(
+        f"{name}: {bad.size} of {z.size} point(s) lie {where} the cage "
+        f"(first: index {bad[0]} at ({first.real:.6g}, {first.imag:.6g})); "
+        "enlarge the cage so that it encloses them"
+    )
+
+
+def check_distinct(z: np.ndarray, scale: float, name: str) -> None:
+    """Raise ``ValueError`` if two points coincide (relative to ``scale``)."""
+    if z.size < 2:
+        return
+    gaps = np.abs(z[:, None] - z[None, :])
+    np.fill_diagonal(gaps, np.inf)
+    i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+    if gaps[i, j] <= COINCIDENT_TOL * scale:
+        raise ValueError(
+            f"{name}: points {min(i, j)} and {max(i, j)} coincide "
+            f"at ({z[i].real:.6g}, {z[i].imag:.6g}); move or delete one of them"
+        )
