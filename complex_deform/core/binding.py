@@ -228,28 +228,25 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, params, **_):
     from .p2p import p2p_correction
 
     _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
-    p = controls.size
-    if p == 0:
-        return Deformer("p2p", np.zeros((z.size, 0), complex_dtype), controls, offset=z.astype(complex_dtype))
-    N, derivative_index = p2p_correction(cage, controls, internal_order=True, **params)
-    if N is None:
-        # One control point and no derivative constraint: a pure translation.
-        matrix = np.ones((z.size, 1), complex_dtype)
-        return Deformer("p2p", matrix, controls, offset=(z - controls[0]).astype(complex_dtype))
-    k = N.shape[1]
+    N = p2p_correction(cage, controls, internal_order=True, **params)
+    p, k = controls.size, N.shape[1]
     _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
     matrix = np.empty((z.size, k), dtype=complex_dtype)
     _cauchy_green_times(cage, z, N, matrix)
-    q = derivative_index.size
+    offset = None
+    if k <= 1 and p == k:
+        # No control: the identity; one: its coordinate is the constant 1, so
+        # adding the rest offset turns "everything onto the target" into a translation.
+        offset = (z - controls.sum()).astype(complex_dtype)
     return Deformer(
-        "p2p", matrix, controls, n_derivatives=q,
-        rest_derivatives=np.ones(q, complex),
+        "p2p", matrix, controls, offset=offset, n_derivatives=k - p,
+        rest_derivatives=np.ones(k - p, complex),
     )
 
 
 def _bind_mls(kind):
     def build(*, z, controls, complex_dtype, real_dtype, memory_limit, params, **_):
-        from . import mls
+        from .mls import RigidMLS, mls
 
         _no_params(f"mls_{kind}", params, ("alpha",))
         if controls.size == 0:
@@ -258,9 +255,9 @@ def _bind_mls(kind):
         _check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
                       itemsize, memory_limit, f"MLS {kind}")
         if kind == "rigid":
-            engine = mls.RigidMLS(controls, z, dtype=complex_dtype, **params)
+            engine = RigidMLS(controls, z, dtype=complex_dtype, **params)
             return CallableDeformer("mls_rigid", np.zeros((z.size, 0), complex_dtype), controls, engine=engine)
-        weights = mls.mls(controls, z, kind=kind, **params)
+        weights = mls(controls, z, kind=kind, **params)
         dtype = real_dtype if kind == "affine" else complex_dtype
         return Deformer(f"mls_{kind}", weights.astype(dtype), controls)
 
@@ -269,15 +266,18 @@ def _bind_mls(kind):
 
 def _bind_real(name):
     def build(*, cage, z, real_dtype, memory_limit, params, **_):
-        from . import harmonic, mean_value
+        # Modules, not the package attributes: the package re-exports these
+        # functions under the modules' own names.
+        from .harmonic import harmonic
+        from .mean_value import mean_value
 
         _check_memory(z.size, cage.n, real_dtype.itemsize, memory_limit, name)
         if name == "mean_value":
             _no_params(name, params)
-            weights = mean_value.mean_value(cage, z)
+            weights = mean_value(cage, z)
         else:
             _no_params(name, params, ("resolution",))
-            weights = harmonic.harmonic(cage, z, **params)
+            weights = harmonic(cage, z, **params)
         # The baselines return caller order already (they take the Cage).
         return Deformer(name, weights.astype(real_dtype), cage.to_caller(cage.vertices))
 
