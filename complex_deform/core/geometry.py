@@ -22,24 +22,19 @@ def as_points(values, name: str = "points") -> np.ndarray:
     array = np.asarray(values)
     if array.dtype == object:
         raise ValueError(f"{name}: expected numbers, got Python objects")
-    if np.iscomplexobj(array):
-        array = array.astype(np.complex128, copy=False)
-        if array.ndim == 0:
-            array = array.reshape(1)
-        if array.ndim != 1:
-            raise ValueError(
-                f"{name}: a complex array must be 1-D, got shape {array.shape}"
-            )
+    if array.ndim == 0:
+        array = array.reshape(1)
+    if array.ndim == 1:
+        # 1-D input is complex numbers (real input lies on the x axis).
+        array = array.astype(np.complex128)
+    elif array.ndim == 2 and array.shape[1] == 2 and not np.iscomplexobj(array):
+        xy = array.astype(np.float64)
+        array = xy[:, 0] + 1j * xy[:, 1]
     else:
-        array = np.asarray(array, dtype=np.float64)
-        if array.ndim == 1 and array.shape == (2,):
-            array = array.reshape(1, 2)
-        if array.ndim != 2 or array.shape[1] != 2:
-            raise ValueError(
-                f"{name}: expected complex numbers or an (n, 2) array of x, y, "
-                f"got shape {array.shape}"
-            )
-        array = array[:, 0] + 1j * array[:, 1]
+        raise ValueError(
+            f"{name}: expected a 1-D array of complex numbers or an (n, 2) "
+            f"array of x, y, got shape {array.shape}"
+        )
     bad = ~np.isfinite(array)
     if bad.any():
         where = np.flatnonzero(bad)
