@@ -176,12 +176,6 @@ def make_cage(cage) -> Cage:
             f"cage: {short.size} zero-length edge(s); vertices {i} and {(i + 1) % n} "
             f"coincide{closing}; remove the duplicate vertices"
         )
-    area = signed_area(vertices)
-    if abs(area) <= AREA_TOL * scale * scale:
-        raise ValueError(
-            "cage: the polygon has zero area (its vertices are collinear); "
-            "the cage must enclose the shape"
-        )
     crossing = find_self_intersection(vertices)
     if crossing is not None:
         i, j = crossing
@@ -189,6 +183,12 @@ def make_cage(cage) -> Cage:
             f"cage: the polygon intersects itself (edge {i}-{(i + 1) % n} meets "
             f"edge {j}-{(j + 1) % n}); untangle the cage so that it is a simple "
             "closed curve"
+        )
+    area = signed_area(vertices)
+    if abs(area) <= AREA_TOL * scale * scale:
+        raise ValueError(
+            "cage: the polygon has zero area (its vertices are collinear); "
+            "the cage must enclose the shape"
         )
     if area > 0:
         return Cage(vertices, np.arange(n), False)

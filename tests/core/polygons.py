@@ -35,7 +35,7 @@ def random_bent(rng, n: int) -> np.ndarray:
     t = np.linspace(0, 2 * np.pi, n, endpoint=False)
     r = 1 + 0.15 * rng.uniform(-1, 1, n)
     base = 2.5 * r * np.cos(t) + 0.35j * r * np.sin(t)
-    bend = rng.uniform(1.4, 2.2)
+    bend = rng.uniform(1.7, 2.4)  # arc over pi: not star-shaped
     # Map the x axis to an arc of angle ~ 2*bend: a C shape (conformal, so simple stays simple).
     return 1j * np.exp(-1j * bend * base / 2.5) * 2.5 / bend
 
