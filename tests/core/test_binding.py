@@ -1,0 +1,61 @@
+"""bind(): every deformer reproduces the rest shape and equals its definition."""
+
+import numpy as np
+import pytest
+
+from complex_deform.core import METHODS, bind, cauchy_green, p2p_correction
+from polygons import interior_points, u_shape
+
+RNG = np.random.default_rng(5)
+CAGE = u_shape(6)
+POINTS = interior_points(RNG, CAGE, 300)
+CONTROLS = np.array([0.65 + 1.8j, 0.65 + 0.25j, 1.5 + 0.2j, 2.35 + 0.25j, 2.35 + 1.8j])
+CONTROL_METHODS = {"p2p", "mls_similarity", "mls_rigid", "mls_affine"}
+
+
+def bind_method(method, **kwargs):
+    controls = CONTROLS if method in CONTROL_METHODS else None
+    return bind(method, CAGE, POINTS, control_points=controls, **kwargs)
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("dtype, tolerance", [(np.complex64, 2e-6), (np.complex128, 1e-10)])
+def test_rest_targets_give_the_identity(method, dtype, tolerance):
+    deformer = bind_method(method, dtype=dtype)
+    rest = deformer.deform(deformer.rest_targets)
+    assert rest.shape == POINTS.shape
+    assert np.abs(rest - POINTS).max() < tolerance * np.abs(CAGE).max()
+    assert deformer.nbytes > 0 and deformer.bind_seconds > 0
+
+
+@pytest.mark.parametrize("method", ["cauchy_green", "szego", "p2p", "mls_similarity"])
+def test_a_similarity_of_the_targets_moves_the_points_by_it(method):
+    deformer = bind_method(method, dtype=np.complex128)
+    a, b = 1.3 * np.exp(-0.4j), 2 - 1j
+    moved = deformer.deform(a * deformer.rest_targets + b)
+    assert np.abs(moved - (a * POINTS + b)).max() < 1e-9
+
+
+def test_complex64_storage_matches_complex128_to_float32_precision():
+    targets = CAGE * np.exp(0.1j * CAGE.real) + 0.05
+    single = bind("cauchy_green", CAGE, POINTS).deform(targets)
+    double = bind("cauchy_green", CAGE, POINTS, dtype=np.complex128).deform(targets)
+    assert single.dtype == np.complex64 and double.dtype == np.complex128
+    assert np.abs(single - double).max() < 1e-5 * np.abs(targets).max()
+
+
+def test_p2p_deformer_stores_m_by_p_and_is_the_definition():
+    deformer = bind("p2p", CAGE, POINTS, control_points=CONTROLS, dtype=np.complex128)
+    assert deformer.matrix.shape == (POINTS.size, CONTROLS.size)
+    assert deformer.nbytes == POINTS.size * CONTROLS.size * 16
+    targets = CONTROLS + 0.2j
+    targets[0] += 0.3
+    expected = cauchy_green(CAGE, POINTS) @ (p2p_correction(CAGE, CONTROLS) @ targets)
+    assert np.abs(deformer.deform(targets) - expected).max() < 1e-11
+
+
+def test_clockwise_cage_takes_targets_in_the_callers_order():
+    targets = CAGE * 1.1 + 0.2 * np.sin(np.arange(CAGE.size))
+    ccw = bind("szego", CAGE, POINTS, dtype=np.complex128).deform(targets)
+    cw = bind("szego", CAGE[::-1], POINTS, dtype=np.complex128).deform(targets[::-1])
+    assert np.abs(cw - ccw).max() < 1e-11
