@@ -1,0 +1,20 @@
+"""The Blender side of complex_deform: settings, operators, panel and handlers.
+
+Thin by design: it reads the scene into the cage's plane, calls
+``complex_deform.core`` and writes vertices back (see ``evaluate``).
+"""
+
+from . import handlers, operators, panels, properties
+
+# Registration order: properties before the UI that shows them.
+_modules = (properties, operators, panels, handlers)
+
+
+def register():
+    for module in _modules:
+        module.register()
+
+
+def unregister():
+    for module in reversed(_modules):
+        module.unregister()

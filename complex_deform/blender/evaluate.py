@@ -1,0 +1,318 @@
+"""Bind, unbind and the per-frame update of one object: read targets, one matvec, write.
+
+The mathematics is the core's (``core.bind`` and ``Deformer.deform``); this
+module only moves data between the scene, the rest state and the runtime
+cache, in the binding's frame (see ``scene_io``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+
+import numpy as np
+
+from .. import core
+from . import rest, runtime, scene_io
+from .properties import CAGE_METHODS, CONTROL_METHODS
+from .scene_io import Fault
+
+# Methods whose cage is only used to check that the controls are inside it.
+CAGE_OPTIONAL = CONTROL_METHODS - CAGE_METHODS
+
+
+def scipy_available() -> bool:
+    return importlib.util.find_spec("scipy") is not None
+
+
+def core_method(method: str) -> str:
+    return method.lower()
+
+
+def settings_key(settings) -> tuple:
+    """The settings a deformer depends on (other than the rest data)."""
+    method = settings.method
+    if method != "P2P":
+        return (method,)
+    return (method, float(settings.smoothness), bool(settings.exact_pins), bool(settings.use_control_rotation))
+
+
+def build_deformer(data: rest.Rest, key: tuple):
+    """``core.bind`` on the rest data for settings ``key`` (a ValueError says what is wrong)."""
+    method = key[0]
+    xy = scene_io.to_plane(data.xyz)
+    if method == "HARMONIC" and not scipy_available():
+        raise ValueError("the Harmonic method needs SciPy, which this Blender does not include; "
+                         "pick Mean Value (the closest baseline) or a conformal method")
+    if method in CONTROL_METHODS and data.controls.size == 0:
+        raise ValueError(f"the {method.replace('_', ' ').title()} method needs control empties: "
+                         "put empties in the Controls collection and rebind")
+    if method in CAGE_METHODS and data.cage.size == 0:
+        raise ValueError(f"the {method.replace('_', ' ').title()} method needs a cage curve: set Cage and rebind")
+    if method in CAGE_METHODS - CONTROL_METHODS:
+        return core.bind(core_method(method), data.cage, xy)
+    cage = data.cage if data.cage.size else None
+    params = {}
+    if method == "P2P":
+        _, smoothness, exact, use_rotation = key
+        params = {"smoothness": smoothness, "exact": exact}
+        if use_rotation:
+            params["derivative_targets"] = list(range(data.controls.size))
+    return core.bind(core_method(method), cage, xy, data.controls, **params)
+
+
+# --- bind -------------------------------------------------------------------
+
+def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
+    """Rest data and a deformer for ``obj`` as the scene is now; changes nothing.
+
+    On a bound object (rebind) the stored rest positions are reused, so the
+    deformed shape never becomes the new rest.
+    """
+    if obj is None or obj.type != "MESH":
+        kind = "nothing" if obj is None else f"'{obj.name}' ({obj.type.lower()})"
+        raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
+    if obj.mode == "EDIT":
+        raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    settings = obj.complex_deform
+    method = settings.method
+    if method == "HARMONIC" and not scipy_available():
+        raise Fault("the Harmonic method needs SciPy, which this Blender does not include; "
+                    "pick Mean Value (the closest baseline) or a conformal method")
+    cage = settings.cage
+    if method in CAGE_METHODS or cage is not None:
+        problem = scene_io.cage_problem(cage)
+        if problem:
+            raise Fault(problem)
+    empties = scene_io.control_empties(settings.controls)
+    if method in CONTROL_METHODS and not empties:
+        where = "no Controls collection is set" if settings.controls is None else \
+            f"the collection '{settings.controls.name}' holds no empties"
+        raise Fault(f"{where}: the {method.replace('_', ' ').title()} method is driven by empties; "
+                    "add empties inside the cage to a collection and pick it in Controls")
+
+    mesh = obj.data
+    frame_source = cage if cage is not None else obj
+    frame = scene_io.rigid_frame(frame_source.evaluated_get(depsgraph).matrix_world)
+    frame_inverse = np.linalg.inv(frame)
+    if rest.is_bound(settings):
+        old = rest.load(settings)
+        positions, keys = old.positions, old.keys
+        if positions.shape[0] != len(mesh.vertices):
+            raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with "
+                        f"{positions.shape[0]}: Unbind, then Bind")
+        source = _deformation_input(mesh, positions, keys)
+    else:
+        positions, keys = scene_io.mesh_positions(mesh), scene_io.shape_key_positions(mesh)
+        source = scene_io.deformation_input(mesh)
+    to_frame = frame_inverse @ scene_io.as_array(obj.matrix_world)
+    xyz = scene_io.transform(to_frame, source.astype(np.float64))
+
+    cage_xy = np.zeros(0, complex)
+    if cage is not None:
+        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, scene_io.cage_world(cage, depsgraph)))
+    controls = axes = np.zeros(0, complex)
+    if empties:
+        locations, matrices = scene_io.empties_world(empties, depsgraph)
+        controls = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
+        axes = scene_io.plane_axes(frame_inverse, matrices)
+        if np.any(np.abs(axes) < 1e-9):
+            raise Fault("a control empty is scaled to zero along its X axis: give every empty a non-zero scale")
+    data = rest.Rest(
+        bind_id="", positions=positions, xyz=xyz, frame=frame, cage=cage_xy, controls=controls,
+        axes=axes, control_names=[e.name for e in empties], keys=keys,
+    )
+    started = time.perf_counter()
+    deformer = build_deformer(data, settings_key(settings))
+    data.seconds = time.perf_counter() - started
+    return data, deformer
+
+
+def bind(obj, depsgraph) -> rest.Rest:
+    """Bind (or rebind) ``obj``; on any error nothing in the scene has changed."""
+    data, deformer = capture(obj, depsgraph)
+    settings = obj.complex_deform
+    was_bound = rest.is_bound(settings)
+    data.bind_id = rest.store(settings, data)
+    if was_bound:  # show the rest shape: the current cage and controls are the new rest
+        scene_io.restore_positions(obj.data, data.positions, data.keys)
+    item = runtime.entry(obj.name, data.bind_id)
+    item.rest = data
+    runtime.deformer(item, settings_key(settings), lambda: deformer)
+    runtime.set_status(obj.name, "")
+    runtime.add_bound(obj.name)
+    return data
+
+
+def unbind(obj) -> str:
+    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''."""
+    settings = obj.complex_deform
+    warning = ""
+    if rest.is_bound(settings):
+        data = rest.load(settings)
+        if data.n_vertices == len(obj.data.vertices):
+            scene_io.restore_positions(obj.data, data.positions, data.keys)
+        else:
+            warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
+                       "its rest positions could not be restored")
+    rest.clear(settings)
+    runtime.forget(obj.name)
+    runtime.set_status(obj.name, "")
+    return warning
+
+
+# --- every frame --------------------------------------------------------------
+
+def _deformation_input(mesh, positions, keys):
+    shape_keys = mesh.shape_keys
+    if shape_keys is None or shape_keys.reference_key is None:
+        if keys:
+            raise Fault("the mesh's shape keys were removed after bind: Unbind, then Bind")
+        return positions
+    names = {block.name for block in shape_keys.key_blocks}
+    if names != set(keys):
+        raise Fault("the mesh's shape keys were added, removed or renamed after bind: Unbind, then Bind")
+    return keys[shape_keys.reference_key.name]
+
+
+def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
+    """Current targets (and derivative targets) in the rest frame.
+
+    Pointers come from the original ``settings``; animatable values from the
+    evaluated copy ``live``.
+    """
+    method = live.method
+    derivatives = None
+    if method in CAGE_METHODS - CONTROL_METHODS:
+        cage = settings.cage
+        if cage is None:
+            raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
+        points = scene_io.cage_world(cage, depsgraph)
+        if points.shape[0] != data.cage.size:
+            raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
+                        f"{data.cage.size} (points added/removed or resolution changed): Rebind")
+        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
+    empties = scene_io.control_empties(settings.controls)
+    names = [e.name for e in empties]
+    if names != data.control_names:
+        missing = sorted(set(data.control_names) - set(names)) or sorted(set(names) - set(data.control_names))
+        raise Fault(f"the control empties changed since bind ({', '.join(missing) or 'order'} "
+                    "renamed, removed or added): Rebind")
+    locations, matrices = scene_io.empties_world(empties, depsgraph)
+    targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
+    if method == "P2P" and live.use_control_rotation:
+        derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
+    return targets, derivatives
+
+
+def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
+    item = runtime.entry(obj.name, rest.bind_id(settings))
+    if item.rest is None:
+        item.rest = rest.load(settings)
+    if item.frame_inverse is None:
+        item.frame_inverse = np.linalg.inv(item.rest.frame)
+    return item, item.rest
+
+
+def update(obj, depsgraph) -> bool:
+    """Deform ``obj`` for the current scene state; True if its vertices were written.
+
+    Never raises: scene problems become the object's status (shown in the
+    panel), and the mesh keeps its last valid shape.
+    """
+    name = obj.name
+    try:
+        written = _update(obj, depsgraph)
+        changed = runtime.set_status(name, "")
+    except (Fault, ValueError) as problem:
+        written, changed = False, runtime.set_status(name, _sentence(problem))
+        runtime.entry(name, rest.bind_id(obj.complex_deform)).signature = None
+    except Exception as problem:  # noqa: BLE001 - a handler must never raise per frame
+        written, changed = False, runtime.set_status(name, f"internal error ({type(problem).__name__}: {problem}); "
+                                                           "please report it. Rebind may help")
+    if changed:
+        _redraw()
+    return written
+
+
+def _update(obj, depsgraph) -> bool:
+    settings = obj.complex_deform
+    item, data = _rest_for(obj, settings)
+    mesh = obj.data
+    if obj.mode == "EDIT":
+        raise Fault(f"paused while '{obj.name}' is in Edit Mode (its vertices are being edited)")
+    if len(mesh.vertices) != data.n_vertices:
+        raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
+                    "Unbind (restores the rest shape as far as possible), then Bind")
+    source = _deformation_input(mesh, data.positions, data.keys)
+    evaluated = obj.evaluated_get(depsgraph)
+    live = evaluated.complex_deform if evaluated.is_evaluated else settings  # animated values
+    if not live.enabled:
+        if item.signature == "disabled":
+            return False
+        scene_io.restore_positions(mesh, data.positions, data.keys)
+        item.signature = "disabled"
+        return True
+    key = settings_key(live)
+    targets, derivatives = _targets(settings, live, data, depsgraph, item.frame_inverse)
+    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ data.frame
+    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes())
+    if signature == item.signature:
+        return False
+    deformer = runtime.deformer(item, key, lambda: build_deformer(data, key))
+    moved = deformer.deform(targets, derivatives)
+    xyz = np.column_stack([moved.real, moved.imag, data.xyz[:, 2]])
+    positions = scene_io.transform(to_local, xyz).astype(np.float32)
+    scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
+    item.signature = signature
+    return True
+
+
+def _sentence(problem: Exception) -> str:
+    text = str(problem).strip() or type(problem).__name__
+    return text[0].upper() + text[1:]
+
+
+def _redraw() -> None:
+    import bpy
+
+    try:
+        for window in bpy.context.window_manager.windows:
+            for area in window.screen.areas:
+                if area.type in {"PROPERTIES", "VIEW_3D"}:
+                    area.tag_redraw()
+    except (AttributeError, ReferenceError, RuntimeError):
+        pass  # no UI (background) or a restricted context
+
+
+# --- which objects to update ------------------------------------------------
+
+def inputs_of(obj) -> set[int]:
+    """Session ids of every datablock whose change can move ``obj``'s vertices."""
+    settings = obj.complex_deform
+    ids = {obj.session_uid, obj.data.session_uid}
+    if settings.cage is not None:
+        ids.update((settings.cage.session_uid, settings.cage.data.session_uid))
+    if settings.controls is not None:
+        ids.add(settings.controls.session_uid)
+        ids.update(e.session_uid for e in settings.controls.all_objects)
+    return ids
+
+
+def update_scene(depsgraph, changed: set[int] | None = None) -> int:
+    """Update bound objects of the depsgraph's scene (only those touched by ``changed``); count written."""
+    import bpy
+
+    scene_objects = depsgraph.scene.objects
+    written = 0
+    for name in sorted(runtime.bound_names(bpy.data.objects)):
+        obj = bpy.data.objects.get(name)
+        if obj is None or obj.type != "MESH" or not rest.is_bound(obj.complex_deform):
+            runtime.invalidate_registry()  # renamed, deleted or unbound: rescan next time
+            continue
+        if scene_objects.get(name) is None:
+            continue
+        if changed is not None and not (changed & inputs_of(obj)):
+            continue
+        written += update(obj, depsgraph)
+    return written

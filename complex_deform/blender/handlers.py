@@ -1,0 +1,101 @@
+"""Scene handlers: live updates on edits, every frame, and cache resets on load/undo.
+
+All are ``@persistent`` (they survive file loads), registered once however
+often the add-on is enabled, and removed on disable.  They never raise: the
+per-object problems end up in the object's status.
+"""
+
+import bpy
+from bpy.app.handlers import persistent
+
+from . import evaluate, runtime
+
+_busy = False  # our own writes can trigger evaluation; never re-enter
+
+
+def _guarded(function):
+    def run(*args):
+        global _busy
+        if _busy:
+            return
+        _busy = True
+        try:
+            function(*args)
+        except Exception as problem:  # noqa: BLE001 - never a traceback per frame
+            runtime.set_status("", f"handler error: {problem}")
+        finally:
+            _busy = False
+
+    return run
+
+
+def _changed_ids(depsgraph) -> set[int]:
+    changed = set()
+    for update in depsgraph.updates:
+        original = update.id.original
+        changed.add(original.session_uid)
+        if isinstance(original, bpy.types.Object) and original.type == "MESH":
+            # A bound object the registry does not know (duplicated, appended, redone).
+            if original.name not in runtime.bound_names(bpy.data.objects) and original.complex_deform.is_bound:
+                runtime.invalidate_registry()
+    return changed
+
+
+@persistent
+def on_depsgraph_update(scene, depsgraph):
+    _run_update(depsgraph, True)
+
+
+@persistent
+def on_frame_change(scene, depsgraph):
+    _run_update(depsgraph, False)
+
+
+@_guarded
+def _run_update(depsgraph, only_changed):
+    evaluate.update_scene(depsgraph, _changed_ids(depsgraph) if only_changed else None)
+
+
+@persistent
+def on_load(*_args):
+    runtime.reset()  # matrices are rebuilt lazily from the rest data in the file
+
+
+@persistent
+def on_undo(*_args):
+    # Undo restores older data: names may point at other binds, and the
+    # last-written signatures no longer describe the meshes.
+    runtime.invalidate_registry()
+    runtime.forget_signatures()
+
+
+HANDLERS = (
+    ("depsgraph_update_post", on_depsgraph_update),
+    ("frame_change_post", on_frame_change),
+    ("load_post", on_load),
+    ("undo_post", on_undo),
+    ("redo_post", on_undo),
+)
+
+
+def _remove_ours(handler_list, function):
+    # Match by name and module too: a reloaded add-on has new function objects.
+    for existing in list(handler_list):
+        if existing is function or (
+            getattr(existing, "__name__", None) == function.__name__
+            and getattr(existing, "__module__", None) == function.__module__
+        ):
+            handler_list.remove(existing)
+
+
+def register():
+    for name, function in HANDLERS:
+        handler_list = getattr(bpy.app.handlers, name)
+        _remove_ours(handler_list, function)
+        handler_list.append(function)
+
+
+def unregister():
+    for name, function in HANDLERS:
+        _remove_ours(getattr(bpy.app.handlers, name), function)
+    runtime.reset()

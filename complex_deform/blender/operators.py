@@ -1,0 +1,96 @@
+"""Bind, Unbind and Rebind on the active object (``bpy.ops.complex_deform.*``)."""
+
+import bpy
+
+from . import evaluate, rest
+from .scene_io import Fault
+
+
+def _active_mesh(context):
+    obj = context.active_object
+    return obj if obj is not None and obj.type == "MESH" else None
+
+
+class _BindBase:
+    rebind = False
+
+    def execute(self, context):
+        obj = context.active_object
+        if obj is not None and obj.type == "MESH":
+            bound = rest.is_bound(obj.complex_deform)
+            if bound and not self.rebind:
+                self.report({"ERROR"}, f"'{obj.name}' is already bound: use Rebind to take the current cage "
+                                       "and controls as the new rest, or Unbind first")
+                return {"CANCELLED"}
+            if not bound and self.rebind:
+                self.report({"ERROR"}, f"'{obj.name}' is not bound yet: use Bind")
+                return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 1)
+        try:
+            data = evaluate.bind(obj, context.evaluated_depsgraph_get())
+        except (Fault, ValueError) as problem:
+            self.report({"ERROR"}, f"Cannot bind: {evaluate._sentence(problem)}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        # Handlers change mesh data during renders; Blender asks for a locked UI then.
+        context.scene.render.use_lock_interface = True
+        self.report({"INFO"}, f"Bound '{obj.name}': {data.n_vertices} vertices, "
+                              f"{data.cage.size} cage points, {data.controls.size} controls "
+                              f"in {data.seconds:.2f} s")
+        return {"FINISHED"}
+
+
+class COMPLEX_DEFORM_OT_bind(_BindBase, bpy.types.Operator):
+    """Capture the rest cage, controls and vertices and precompute the deformation"""
+
+    bl_idname = "complex_deform.bind"
+    bl_label = "Bind"
+    bl_options = {"REGISTER", "UNDO"}
+
+
+class COMPLEX_DEFORM_OT_rebind(_BindBase, bpy.types.Operator):
+    """Take the current cage and controls as the new rest of the original (rest) vertices"""
+
+    bl_idname = "complex_deform.rebind"
+    bl_label = "Rebind"
+    bl_options = {"REGISTER", "UNDO"}
+    rebind = True
+
+
+class COMPLEX_DEFORM_OT_unbind(bpy.types.Operator):
+    """Restore the rest vertices exactly and remove the binding"""
+
+    bl_idname = "complex_deform.unbind"
+    bl_label = "Unbind"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        obj = _active_mesh(context)
+        if obj is None or not rest.is_bound(obj.complex_deform):
+            name = "nothing" if context.active_object is None else f"'{context.active_object.name}'"
+            self.report({"ERROR"}, f"Cannot unbind: the active object {name} is not a bound mesh")
+            return {"CANCELLED"}
+        if obj.mode == "EDIT":
+            self.report({"ERROR"}, f"Cannot unbind: '{obj.name}' is in Edit Mode; switch to Object Mode first")
+            return {"CANCELLED"}
+        warning = evaluate.unbind(obj)
+        if warning:
+            self.report({"WARNING"}, f"Unbound '{obj.name}', but {warning}")
+        else:
+            self.report({"INFO"}, f"Unbound '{obj.name}': rest shape restored")
+        return {"FINISHED"}
+
+
+classes = (COMPLEX_DEFORM_OT_bind, COMPLEX_DEFORM_OT_rebind, COMPLEX_DEFORM_OT_unbind)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

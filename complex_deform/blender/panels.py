@@ -1,0 +1,81 @@
+"""The Complex Deform panel in Object properties: settings, Bind/Unbind/Rebind, status."""
+
+import bpy
+
+from . import evaluate
+from .properties import CAGE_METHODS, CONTROL_METHODS
+
+
+class OBJECT_PT_complex_deform(bpy.types.Panel):
+    bl_label = "Complex Deform"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type == "MESH"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        settings = context.object.complex_deform
+        method = settings.method
+
+        layout.prop(settings, "enabled")
+        layout.prop(settings, "method")
+        if method == "HARMONIC" and not evaluate.scipy_available():
+            layout.label(text="Harmonic needs SciPy, not included in this Blender", icon="ERROR")
+        layout.prop(settings, "cage")
+        if method in CONTROL_METHODS:
+            layout.prop(settings, "controls")
+        if method == "P2P":
+            layout.prop(settings, "smoothness")
+            layout.prop(settings, "exact_pins")
+            layout.prop(settings, "use_control_rotation")
+
+        row = layout.row(align=True)
+        if settings.is_bound:
+            row.operator("complex_deform.rebind", icon="FILE_REFRESH")
+            row.operator("complex_deform.unbind", icon="UNLINKED")
+        else:
+            row.operator("complex_deform.bind", icon="LINKED")
+        self.draw_status(layout.column(align=True), settings)
+
+    @staticmethod
+    def draw_status(col, settings):
+        if settings.last_error:
+            for index, line in enumerate(_wrap(settings.last_error, 48)):
+                col.label(text=line, icon="ERROR" if index == 0 else "BLANK1")
+        if not settings.is_bound:
+            col.label(text="Not bound", icon="INFO")
+            return
+        col.label(text=f"Bound: {settings.vertex_count} vertices, {settings.cage_count} cage points, "
+                       f"{settings.control_count} controls")
+        col.label(text=f"Matrix: {settings.matrix_size}; bind {settings.bind_seconds:.2f} s")
+
+
+def _wrap(text, width):
+    words, line = text.split(), ""
+    for word in words:
+        if line and len(line) + 1 + len(word) > width:
+            yield line
+            line = word
+        else:
+            line = f"{line} {word}".strip()
+    if line:
+        yield line
+
+
+classes = (OBJECT_PT_complex_deform,)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+
+
+def unregister():
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

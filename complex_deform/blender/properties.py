@@ -1,0 +1,89 @@
+"""``obj.complex_deform``: the per-object settings and read-only status.
+
+Settings are ordinary properties (``smoothness`` and ``enabled`` are
+keyframable).  Status is computed by getters from the rest data stored on
+this group and from the runtime cache, so showing it never writes to the
+scene (a write from a depsgraph handler would trigger another update).
+"""
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+
+from . import rest, runtime
+
+METHOD_ITEMS = [
+    ("CAUCHY_GREEN", "Cauchy-Green", "Cage: conformal, the paper's basic coordinates (Green coordinates in 2D)"),
+    ("SZEGO", "Szegő", "Cage: conformal, follows the cage more closely than Cauchy-Green"),
+    ("P2P", "Point to Point", "Control empties inside a cage: conformal, smooth and local"),
+    ("MLS_SIMILARITY", "MLS Similarity", "Control empties: moving least squares, similarity (baseline)"),
+    ("MLS_RIGID", "MLS Rigid", "Control empties: moving least squares, rigid (baseline)"),
+    ("MLS_AFFINE", "MLS Affine", "Control empties: moving least squares, affine (baseline)"),
+    ("MEAN_VALUE", "Mean Value", "Cage: mean-value coordinates, not conformal (baseline)"),
+    ("HARMONIC", "Harmonic", "Cage: harmonic coordinates, not conformal (baseline; needs SciPy)"),
+]
+
+CAGE_METHODS = {"CAUCHY_GREEN", "SZEGO", "MEAN_VALUE", "HARMONIC", "P2P"}
+CONTROL_METHODS = {"P2P", "MLS_SIMILARITY", "MLS_RIGID", "MLS_AFFINE"}
+
+
+def _is_curve(_self, obj):
+    return obj.type == "CURVE"
+
+
+def _matrix_size(self):
+    return runtime.matrix_description(self.id_data.name, rest.counts(self))
+
+
+class ComplexDeformSettings(bpy.types.PropertyGroup):
+    cage: PointerProperty(
+        name="Cage", type=bpy.types.Object, poll=_is_curve,
+        description="Closed curve (one Bézier or poly spline) around the mesh, read at its own resolution",
+    )
+    controls: PointerProperty(
+        name="Controls", type=bpy.types.Collection,
+        description="Collection of empties that drive the control-point methods (ordered by name)",
+    )
+    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="CAUCHY_GREEN")
+    smoothness: FloatProperty(
+        name="Smoothness", default=0.01, min=0.0, soft_max=1.0, precision=4, step=0.1,
+        description="Point to Point: trade-off between meeting the empties and keeping the map smooth "
+        "(scale-free; higher is smoother)",
+        options={"ANIMATABLE"},
+    )
+    exact_pins: BoolProperty(
+        name="Exact Pins", default=False,
+        description="Point to Point: make the mesh pass exactly through every empty",
+    )
+    use_control_rotation: BoolProperty(
+        name="Use Empty Rotation", default=False,
+        description="Point to Point: each empty's rotation and scale about the plane's normal "
+        "also turn and scale the mesh around it",
+    )
+    enabled: BoolProperty(
+        name="Enabled", default=True, options={"ANIMATABLE"},
+        description="Deform the mesh; when off the rest shape is shown",
+    )
+
+    # Read-only status.
+    is_bound: BoolProperty(name="Bound", get=lambda self: rest.is_bound(self))
+    vertex_count: IntProperty(name="Vertices", get=lambda self: rest.counts(self)[0])
+    cage_count: IntProperty(name="Cage Points", get=lambda self: rest.counts(self)[1])
+    control_count: IntProperty(name="Controls", get=lambda self: rest.counts(self)[2])
+    matrix_size: StringProperty(name="Matrix", get=_matrix_size)
+    bind_seconds: FloatProperty(name="Bind Time", unit="TIME_ABSOLUTE", get=lambda self: rest.bind_seconds(self))
+    last_error: StringProperty(name="Last Error", get=lambda self: runtime.status(self.id_data.name))
+
+
+classes = (ComplexDeformSettings,)
+
+
+def register():
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    bpy.types.Object.complex_deform = PointerProperty(type=ComplexDeformSettings)
+
+
+def unregister():
+    del bpy.types.Object.complex_deform
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

@@ -1,0 +1,167 @@
+"""Scene data in and out as NumPy arrays: cage polylines, empties, mesh positions.
+
+Only coordinate-frame transforms happen here.  The *frame* of a binding is
+the cage object's location and rotation at bind (scale dropped, so lengths
+in the plane are world lengths and the map stays conformal in the world):
+the plane is its local XY, the normal its local Z.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from mathutils import Matrix
+
+
+class Fault(Exception):
+    """A scene problem an artist can fix; its message says what and how."""
+
+
+def as_array(matrix) -> np.ndarray:
+    return np.array(matrix, dtype=np.float64)
+
+
+def rigid_frame(matrix_world) -> np.ndarray:
+    """Location and rotation of ``matrix_world`` (no scale or shear) as a 4x4 array."""
+    location, rotation, _scale = matrix_world.decompose()
+    return as_array(Matrix.LocRotScale(location, rotation, None))
+
+
+def transform(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Apply a 4x4 affine ``matrix`` to ``(k, 3)`` points."""
+    return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+
+def to_plane(points_xyz: np.ndarray) -> np.ndarray:
+    return points_xyz[:, 0] + 1j * points_xyz[:, 1]
+
+
+# --- cage -----------------------------------------------------------------
+
+def cage_problem(cage) -> str | None:
+    """Why ``cage`` cannot be a cage (checked on the original data), or None."""
+    if cage is None:
+        return "no cage curve is set: pick a closed curve in Cage"
+    if cage.type != "CURVE":
+        return f"the cage '{cage.name}' is a {cage.type.lower()}, not a curve: pick a closed curve"
+    curve = cage.data
+    splines = curve.splines
+    if len(splines) != 1:
+        return (f"the cage '{cage.name}' has {len(splines)} splines; it needs exactly one closed spline "
+                "(separate or delete the others in Edit Mode)")
+    spline = splines[0]
+    if spline.type not in {"BEZIER", "POLY"}:
+        return f"the cage '{cage.name}' is a {spline.type.title()} spline; use a Bézier or Poly spline"
+    if not spline.use_cyclic_u:
+        return (f"the cage '{cage.name}' is an open curve: close it "
+                "(Edit Mode > Curve > Toggle Cyclic, Alt+C)")
+    if curve.extrude or curve.bevel_depth or curve.bevel_object is not None:
+        return (f"the cage '{cage.name}' has Extrude or Bevel geometry: set Extrude and Bevel Depth to 0 "
+                "and clear Bevel Object")
+    return None
+
+
+def cage_world(cage, depsgraph) -> np.ndarray:
+    """The evaluated cage (hooks, shape keys, animation applied) as a world-space polyline ``(n, 3)``."""
+    evaluated = cage.evaluated_get(depsgraph)
+    if not evaluated.is_evaluated:
+        raise Fault(f"the cage '{cage.name}' is not in this scene's view layer: link it back or rebind")
+    mesh = evaluated.to_mesh()
+    try:
+        n = len(mesh.vertices)
+        co = np.empty(n * 3, dtype=np.float32)
+        mesh.vertices.foreach_get("co", co)
+        if len(mesh.edges) != n:
+            raise Fault(f"the cage '{cage.name}' does not evaluate to one closed polyline "
+                        f"({n} points, {len(mesh.edges)} edges): remove generating modifiers")
+    finally:
+        evaluated.to_mesh_clear()
+    return transform(as_array(evaluated.matrix_world), co.reshape(-1, 3).astype(np.float64))
+
+
+# --- control empties ------------------------------------------------------
+
+def control_empties(collection) -> list:
+    """Empties of ``collection`` (and its children), ordered by name."""
+    if collection is None:
+        return []
+    return sorted((o for o in collection.all_objects if o.type == "EMPTY"), key=lambda o: o.name)
+
+
+def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
+    """World locations ``(p, 3)`` and world matrices ``(p, 4, 4)`` of evaluated empties."""
+    matrices = np.empty((len(empties), 4, 4))
+    for index, empty in enumerate(empties):
+        evaluated = empty.evaluated_get(depsgraph)
+        if not evaluated.is_evaluated:
+            raise Fault(f"the control empty '{empty.name}' is not in this scene's view layer: link it back or rebind")
+        matrices[index] = evaluated.matrix_world
+    return matrices[:, :3, 3].copy(), matrices
+
+
+def plane_axes(frame_inverse: np.ndarray, matrices: np.ndarray) -> np.ndarray:
+    """Each empty's local X axis in the frame, as a complex number (its rotation and scale in the plane)."""
+    axes = np.einsum("ij,pj->pi", frame_inverse[:3, :3], matrices[:, :3, 0])
+    return axes[:, 0] + 1j * axes[:, 1]
+
+
+# --- mesh positions -------------------------------------------------------
+
+def mesh_positions(mesh) -> np.ndarray:
+    co = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
+    mesh.attributes["position"].data.foreach_get("vector", co)
+    return co.reshape(-1, 3)
+
+
+def shape_key_positions(mesh) -> dict[str, np.ndarray]:
+    keys = mesh.shape_keys
+    if keys is None:
+        return {}
+    out = {}
+    for block in keys.key_blocks:
+        co = np.empty(len(block.data) * 3, dtype=np.float32)
+        block.data.foreach_get("co", co)
+        out[block.name] = co.reshape(-1, 3)
+    return out
+
+
+def deformation_input(mesh) -> np.ndarray:
+    """The shape the deformer moves: the reference (basis) key if there are shape keys."""
+    keys = mesh.shape_keys
+    if keys is None or keys.reference_key is None:
+        return mesh_positions(mesh)
+    block = keys.reference_key
+    co = np.empty(len(block.data) * 3, dtype=np.float32)
+    block.data.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+def write_positions(mesh, positions: np.ndarray, rest_keys: dict, rest_positions: np.ndarray,
+                    rest_input: np.ndarray) -> None:
+    """Write deformed positions (``(m, 3)`` float32) to the mesh and its shape keys.
+
+    With shape keys Blender shows the key mix, not the positions, so every
+    key is moved by the same displacement as the basis: the keys' offsets
+    are kept in object space and add to the deformed shape.
+    """
+    keys = mesh.shape_keys
+    if keys is not None and len(keys.key_blocks):
+        displacement = positions - rest_input
+        for block in keys.key_blocks:
+            moved = (rest_keys[block.name] + displacement).astype(np.float32)
+            block.data.foreach_set("co", moved.ravel())
+        keys.update_tag()
+        positions = (rest_positions + displacement).astype(np.float32)
+    mesh.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(positions, np.float32).ravel())
+    mesh.update_tag()
+
+
+def restore_positions(mesh, rest_positions: np.ndarray, rest_keys: dict) -> None:
+    """Put back exactly what bind captured (bit for bit)."""
+    keys = mesh.shape_keys
+    if keys is not None:
+        for block in keys.key_blocks:
+            if block.name in rest_keys and len(block.data) * 3 == rest_keys[block.name].size:
+                block.data.foreach_set("co", np.ascontiguousarray(rest_keys[block.name]).ravel())
+        keys.update_tag()
+    mesh.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(rest_positions, np.float32).ravel())
+    mesh.update_tag()

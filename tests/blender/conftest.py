@@ -1,0 +1,57 @@
+"""Blender test set-up: build the extension zip once, install it into a fresh user folder.
+
+``BLENDER_USER_RESOURCES`` must be set before the first ``import bpy``, so it
+is set when this file is imported (pytest imports it before the test modules
+of this folder); ``tests/core`` never sees bpy.
+"""
+
+import importlib
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+USER_RESOURCES = Path(tempfile.mkdtemp(prefix="complex_deform_user_"))
+os.environ["BLENDER_USER_RESOURCES"] = str(USER_RESOURCES)
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # blender_scene helpers
+sys.path.insert(0, str(ROOT))  # the source-tree core, used as the independent reference
+
+
+def build_zip(out: Path) -> Path:
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "build_extension.py"), "--out", str(out)],
+        check=True, capture_output=True, text=True,
+    )
+    return Path(result.stdout.strip().splitlines()[-1])
+
+
+@pytest.fixture(scope="session")
+def extension_zip(tmp_path_factory):
+    return build_zip(tmp_path_factory.mktemp("dist"))
+
+
+@pytest.fixture(scope="session")
+def ext(extension_zip):
+    """The installed, enabled extension module ``bl_ext.user_default.complex_deform``."""
+    import bpy
+
+    result = bpy.ops.extensions.package_install_files(
+        filepath=str(extension_zip), repo="user_default", enable_on_install=True
+    )
+    assert result == {"FINISHED"}
+    module = importlib.import_module("bl_ext.user_default.complex_deform")
+    assert Path(module.__file__).is_relative_to(USER_RESOURCES)
+    return module
+
+
+@pytest.fixture
+def scene(ext):
+    """An empty scene with the extension enabled."""
+    import bpy
+
+    bpy.ops.wm.read_homefile(use_empty=True)
+    return bpy.context.scene

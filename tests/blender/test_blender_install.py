@@ -1,0 +1,56 @@
+"""Item 10: the zip builds from one command, validates, installs and enables; handlers register once."""
+
+import subprocess
+import sys
+import zipfile
+
+import addon_utils
+import bpy
+
+from conftest import ROOT
+
+
+def cli():
+    sys.path.insert(0, str(ROOT / "tools"))
+    import build_extension
+
+    return build_extension.extension_cli()
+
+
+def test_zip_is_clean_and_validates(extension_zip):
+    names = zipfile.ZipFile(extension_zip).namelist()
+    assert "__init__.py" in names and "blender_manifest.toml" in names
+    assert "core/binding.py" in names and "blender/handlers.py" in names
+    assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc") or n.startswith("tests/")]
+    result = subprocess.run([sys.executable, str(cli()), "validate", str(extension_zip)],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_installed_from_zip_not_source(ext):
+    assert ext.__name__ == "bl_ext.user_default.complex_deform"
+    assert "complex_deform" in {m.__name__.rsplit(".", 1)[-1] for m in addon_utils.modules()}
+    assert hasattr(bpy.types.Object, "complex_deform")
+    assert hasattr(bpy.ops.complex_deform, "bind")
+
+
+def _our_handlers():
+    counts = {}
+    for name in ("depsgraph_update_post", "frame_change_post", "load_post", "undo_post"):
+        counts[name] = sum(1 for h in getattr(bpy.app.handlers, name)
+                           if getattr(h, "__module__", "").startswith("bl_ext.user_default.complex_deform"))
+    return counts
+
+
+def test_handlers_registered_once_across_enable_disable(ext, scene):
+    module = "bl_ext.user_default.complex_deform"
+    assert _our_handlers() == dict.fromkeys(_our_handlers(), 1)
+    for _ in range(3):
+        addon_utils.disable(module)
+        assert set(_our_handlers().values()) == {0}
+        assert not hasattr(bpy.types.Object, "complex_deform")
+        addon_utils.enable(module)
+    addon_utils.enable(module)  # enabling twice does not add handlers either
+    assert _our_handlers() == dict.fromkeys(_our_handlers(), 1)
+    bpy.ops.wm.read_homefile(use_empty=True)  # persistent across loads
+    assert _our_handlers() == dict.fromkeys(_our_handlers(), 1)
