@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import core
 from . import rest, runtime, scene_io
-from .properties import CAGE_METHODS, CONTROL_METHODS
+from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
 from .scene_io import Fault
 
 # Methods whose cage is only used to check that the controls are inside it.
@@ -23,6 +23,10 @@ CAGE_OPTIONAL = CONTROL_METHODS - CAGE_METHODS
 
 def scipy_available() -> bool:
     return importlib.util.find_spec("scipy") is not None
+
+
+def _label(method: str) -> str:
+    return next(label for key, label, _ in METHOD_ITEMS if key == method)
 
 
 def core_method(method: str) -> str:
@@ -45,10 +49,10 @@ def build_deformer(data: rest.Rest, key: tuple):
         raise ValueError("the Harmonic method needs SciPy, which this Blender does not include; "
                          "pick Mean Value (the closest baseline) or a conformal method")
     if method in CONTROL_METHODS and data.controls.size == 0:
-        raise ValueError(f"the {method.replace('_', ' ').title()} method needs control empties: "
+        raise ValueError(f"the {_label(method)} method needs control empties: "
                          "put empties in the Controls collection and rebind")
     if method in CAGE_METHODS and data.cage.size == 0:
-        raise ValueError(f"the {method.replace('_', ' ').title()} method needs a cage curve: set Cage and rebind")
+        raise ValueError(f"the {_label(method)} method needs a cage curve: set Cage and rebind")
     if method in CAGE_METHODS - CONTROL_METHODS:
         return core.bind(core_method(method), data.cage, xy)
     cage = data.cage if data.cage.size else None
@@ -88,7 +92,7 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     if method in CONTROL_METHODS and not empties:
         where = "no Controls collection is set" if settings.controls is None else \
             f"the collection '{settings.controls.name}' holds no empties"
-        raise Fault(f"{where}: the {method.replace('_', ' ').title()} method is driven by empties; "
+        raise Fault(f"{where}: the {_label(method)} method is driven by empties; "
                     "add empties inside the cage to a collection and pick it in Controls")
 
     mesh = obj.data
@@ -138,7 +142,11 @@ def bind(obj, depsgraph) -> rest.Rest:
         scene_io.restore_positions(obj.data, data.positions, data.keys)
     item = runtime.entry(obj.name, data.bind_id)
     item.rest = data
+    item.frame_inverse = np.linalg.inv(data.frame)
     runtime.deformer(item, settings_key(settings), lambda: deformer)
+    # The mesh shows its rest shape, which is what the current targets give:
+    # remember that, so the update that follows the bind does not rewrite it.
+    item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
     return data
@@ -235,6 +243,16 @@ def update(obj, depsgraph) -> bool:
     return written
 
 
+def _inputs(obj, settings, live, item, depsgraph):
+    """Everything the next write depends on, and a signature of it to skip repeats."""
+    key = settings_key(live)
+    targets, derivatives = _targets(settings, live, item.rest, depsgraph, item.frame_inverse)
+    evaluated = obj.evaluated_get(depsgraph)
+    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ item.rest.frame
+    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes())
+    return key, targets, derivatives, to_local, signature
+
+
 def _update(obj, depsgraph) -> bool:
     settings = obj.complex_deform
     item, data = _rest_for(obj, settings)
@@ -253,10 +271,7 @@ def _update(obj, depsgraph) -> bool:
         scene_io.restore_positions(mesh, data.positions, data.keys)
         item.signature = "disabled"
         return True
-    key = settings_key(live)
-    targets, derivatives = _targets(settings, live, data, depsgraph, item.frame_inverse)
-    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ data.frame
-    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes())
+    key, targets, derivatives, to_local, signature = _inputs(obj, settings, live, item, depsgraph)
     if signature == item.signature:
         return False
     deformer = runtime.deformer(item, key, lambda: build_deformer(data, key))
@@ -268,8 +283,17 @@ def _update(obj, depsgraph) -> bool:
     return True
 
 
+# The core names its inputs as a script would; an artist sees scene objects.
+_CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empties:"),
+               ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
+
+
 def _sentence(problem: Exception) -> str:
     text = str(problem).strip() or type(problem).__name__
+    for core_name, scene_name in _CORE_NAMES:
+        if text.lower().startswith(core_name):
+            text = scene_name + text[len(core_name):]
+            break
     return text[0].upper() + text[1:]
 
 

@@ -49,6 +49,9 @@ def cage_problem(cage) -> str | None:
         return (f"the cage '{cage.name}' has {len(splines)} splines; it needs exactly one closed spline "
                 "(separate or delete the others in Edit Mode)")
     spline = splines[0]
+    count = len(spline.bezier_points) if spline.type == "BEZIER" else len(spline.points)
+    if count < (2 if spline.type == "BEZIER" else 3):
+        return f"the cage '{cage.name}' has only {count} point(s): a cage needs at least 3 corners"
     if spline.type not in {"BEZIER", "POLY"}:
         return f"the cage '{cage.name}' is a {spline.type.title()} spline; use a Bézier or Poly spline"
     if not spline.use_cyclic_u:
