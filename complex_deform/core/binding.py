@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
-from .geometry import Cage, as_points, check_distinct, check_inside, make_cage
+from .geometry import Cage, as_points, check_distinct, check_inside, make_cage, outside_error
 
 CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
 CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
@@ -132,14 +132,14 @@ def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> Non
         )
 
 
-def _cauchy_green_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray):
-    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``) in internal column order."""
-
-    def work(rows):
-        C, _ = cg._coordinates_chunk(cage, rows)
-        return C if right is None else C @ right
-
-    return cg.map_chunks(cage, z, work, out)
+def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool):
+    """Fill ``out`` with ``C(z) @ right``; refuse points the winding puts outside."""
+    winding = cg.coordinates_times(cage, z, right, out)
+    if not allow_outside:
+        outside = np.flatnonzero(winding < 0.5)
+        if outside.size:
+            raise outside_error("points", z, outside)
+    return out
 
 
 def bind(
@@ -169,8 +169,8 @@ def bind(
     z = as_points(points, "points")
     needs_cage = method in CAGE_METHODS or method == "p2p"
     cage = make_cage(cage) if (needs_cage or cage is not None) else None
-    if needs_cage and not allow_outside:
-        check_inside(cage, z, "points")
+    if method in ("mean_value", "harmonic") and not allow_outside:
+        check_inside(cage, z, "points")  # the Cauchy–Green methods check on the way
     controls = None
     if method in CONTROL_METHODS:
         controls = as_points([] if control_points is None else control_points, "control_points")
@@ -184,7 +184,7 @@ def bind(
     builder = _BUILDERS[method]
     deformer = builder(
         cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,
-        real_dtype=real_dtype, memory_limit=memory_limit, params=params,
+        real_dtype=real_dtype, memory_limit=memory_limit, allow_outside=allow_outside, params=params,
     )
     deformer.bind_seconds = time.perf_counter() - started
     deformer.params = dict(params)
@@ -205,26 +205,26 @@ def _no_params(method: str, params: dict, allowed=()):
         )
 
 
-def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, params, **_):
+def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, params, **_):
     _no_params("cauchy_green", params)
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, None, matrix)
+    _cauchy_green_times(cage, z, None, matrix, allow_outside)
     return Deformer("cauchy_green", cage.to_caller(matrix), cage.to_caller(cage.vertices))
 
 
-def _bind_szego(*, cage, z, complex_dtype, memory_limit, params, **_):
+def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, params, **_):
     from .szego import szego_correction
 
     _no_params("szego", params, ("samples_per_edge",))
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
     M = szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, M, matrix)
+    _cauchy_green_times(cage, z, M, matrix, allow_outside)
     return Deformer("szego", cage.to_caller(matrix), cage.to_caller(cage.vertices))
 
 
-def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, params, **_):
+def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, params, **_):
     from .p2p import p2p_correction
 
     _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
@@ -232,7 +232,7 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, params, **_):
     p, k = controls.size, N.shape[1]
     _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
     matrix = np.empty((z.size, k), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, N, matrix)
+    _cauchy_green_times(cage, z, N, matrix, allow_outside)
     offset = None
     if k <= 1 and p == k:
         # No control: the identity; one: its coordinate is the constant 1, so

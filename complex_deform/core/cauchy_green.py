@@ -37,28 +37,34 @@ CHUNK_ENTRIES = 1 << 20
 def _edge_logs(cage: Cage, z: np.ndarray):
     """Per-point, per-edge quantities for a chunk of points.
 
-    Returns ``B`` (``z_j - z``), ``L`` (edge log terms, boundary-patched),
-    the winding number of each point, and ``(rows, vertex)`` of the points
-    that sit at a vertex (their two adjacent ``L`` are zeroed).
+    Returns ``B`` (``z_j - z``), ``B_next`` (``z_{j+1} - z``), ``L`` (edge
+    log terms, boundary-patched), the winding number of each point, and
+    ``(rows, vertex)`` of the points that sit at a vertex (their two
+    adjacent ``L`` are zeroed).  Written to touch each ``(m, n)`` array as
+    few times as possible: this is the whole cost of a bind.
     """
-    B = cage.vertices[None, :] - z[:, None]
-    B_next = np.roll(B, -1, axis=1)
-    abs_B = np.abs(B)
-    at_vertex = abs_B <= VERTEX_TOL * cage.scale
+    closed = np.append(cage.vertices, cage.vertices[0])
+    B_closed = closed[None, :] - z[:, None]
+    B, B_next = B_closed[:, :-1], B_closed[:, 1:]
     with np.errstate(divide="ignore", invalid="ignore"):
-        log_abs = np.log(abs_B)
+        log_abs = np.log(np.abs(B_closed))
         prod = B_next * np.conj(B)
         angle = np.arctan2(prod.imag, prod.real)
-        # On the edge's interior: the limit from inside (left of a -> b) is +pi.
-        on_edge = (prod.real < 0) & (np.abs(prod.imag) <= ANGLE_TOL * -prod.real)
+    del prod
+    # On an edge's interior the angle is +-pi; the limit from inside (left of
+    # a -> b) is +pi, so only -pi needs mending.
+    on_edge = angle < ANGLE_TOL - np.pi
+    if on_edge.any():
         angle[on_edge] = np.pi
-        L = (np.roll(log_abs, -1, axis=1) - log_abs) + 1j * angle
-    rows, vertex = np.nonzero(at_vertex)
-    if rows.size:
+    L = np.empty(B.shape, dtype=np.complex128)
+    np.subtract(log_abs[:, 1:], log_abs[:, :-1], out=L.real)
+    L.imag = angle
+    winding = angle.sum(axis=1) / (2 * np.pi)
+    rows = vertex = np.zeros(0, dtype=np.intp)
+    if z.size and log_abs.min() <= np.log(VERTEX_TOL * cage.scale):
+        rows, vertex = np.nonzero(np.abs(B) <= VERTEX_TOL * cage.scale)
         L[rows, vertex] = 0.0
         L[rows, vertex - 1] = 0.0
-    winding = angle.sum(axis=1) / (2 * np.pi)
-    if rows.size:
         winding[rows] = 1.0
     return B, B_next, L, winding, rows, vertex
 
@@ -76,9 +82,11 @@ def _vertex_limits(cage: Cage, vertex: np.ndarray) -> np.ndarray:
 def _coordinates_chunk(cage: Cage, z: np.ndarray):
     """Cauchy–Green rows (internal vertex order) and winding numbers."""
     B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
-    scaled = L / (cage.edges * TWO_PI_I)[None, :]
-    C = B_next * scaled
-    C -= np.roll(B * scaled, 1, axis=1)
+    L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
+    C = B_next * L
+    to_next = np.multiply(B, L, out=L)  # edge e's share of vertex e+1, negated
+    C[:, 1:] -= to_next[:, :-1]
+    C[:, 0] -= to_next[:, -1]
     if rows.size:
         C[rows, vertex] += _vertex_limits(cage, vertex) / TWO_PI_I
     return C, winding
@@ -104,7 +112,7 @@ def _chunk_rows(n: int) -> int:
 
 
 def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | None = None):
-    """Fill ``out[rows]`` with ``work(z[rows])`` chunk by chunk, on a few threads.
+    """Fill ``out[rows]`` with ``work(z[rows], rows)`` chunk by chunk, on a few threads.
 
     NumPy releases the GIL inside its loops, so two threads nearly halve the
     time on two cores; each chunk owns its slice of ``out``.
@@ -113,7 +121,7 @@ def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | 
     slices = [slice(s, min(s + step, z.size)) for s in range(0, z.size, step)]
 
     def fill(rows):
-        out[rows] = work(z[rows])
+        out[rows] = work(z[rows], rows)
 
     workers = workers or min(len(slices), os.cpu_count() or 1, 4)
     if workers <= 1 or len(slices) == 1:
@@ -123,6 +131,21 @@ def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | 
         with ThreadPoolExecutor(workers) as pool:
             list(pool.map(fill, slices))
     return out
+
+
+def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray) -> np.ndarray:
+    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``), internal column order.
+
+    Returns the winding number of each point, computed on the way.
+    """
+    winding = np.empty(z.size)
+
+    def work(points, rows):
+        C, winding[rows] = _coordinates_chunk(cage, points)
+        return C if right is None else C @ right
+
+    map_chunks(cage, z, work, out)
+    return winding
 
 
 def cauchy_green(cage, z, dtype=np.complex128) -> np.ndarray:
@@ -136,15 +159,8 @@ def cauchy_green(cage, z, dtype=np.complex128) -> np.ndarray:
     cage = make_cage(cage)
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=dtype)
-    map_chunks(cage, z, lambda zz: _coordinates_chunk(cage, zz)[0], out)
+    coordinates_times(cage, z, None, out)
     return cage.to_caller(out)
-
-
-def cauchy_green_winding(cage: Cage, z: np.ndarray) -> np.ndarray:
-    """Winding number of the cage around each point, 1 on the boundary."""
-    out = np.empty(z.size, dtype=np.float64)
-    map_chunks(cage, z, lambda zz: _edge_logs(cage, zz)[3], out)
-    return out
 
 
 def cauchy_green_derivative(cage, z, order: int = 1, dtype=np.complex128) -> np.ndarray:
@@ -159,5 +175,5 @@ def cauchy_green_derivative(cage, z, order: int = 1, dtype=np.complex128) -> np.
     cage = make_cage(cage)
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=dtype)
-    map_chunks(cage, z, lambda zz: _derivative_chunk(cage, zz, order), out)
+    map_chunks(cage, z, lambda points, _: _derivative_chunk(cage, points, order), out)
     return cage.to_caller(out)

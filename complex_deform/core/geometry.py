@@ -240,22 +240,25 @@ def inside_mask(polygon: np.ndarray, z: np.ndarray, boundary_tol: float = 0.0) -
     return inside
 
 
+def outside_error(name: str, z: np.ndarray, bad: np.ndarray, where: str = "outside") -> ValueError:
+    """The error for points ``z[bad]`` that lie outside the cage."""
+    first = z[bad[0]]
+    return ValueError(
+        f"{name}: {bad.size} of {z.size} point(s) lie {where} the cage "
+        f"(first: index {bad[0]} at ({first.real:.6g}, {first.imag:.6g})); "
+        "enlarge the cage so that it encloses them"
+    )
+
+
 def check_inside(cage: Cage, z: np.ndarray, name: str, allow_boundary: bool = True) -> None:
     """Raise ``ValueError`` naming how many points of ``z`` lie outside the cage and where."""
     tol = 1e-9 * cage.scale if allow_boundary else 0.0
     inside = inside_mask(cage.vertices, z, tol)
     if not allow_boundary:
         inside &= boundary_distance(cage.vertices, z) > 1e-9 * cage.scale
-    if inside.all():
-        return
-    bad = np.flatnonzero(~inside)
-    first = z[bad[0]]
-    where = "outside" if allow_boundary else "outside or on the boundary of"
-    raise ValueError(
-        f"{name}: {bad.size} of {z.size} point(s) lie {where} the cage "
-        f"(first: index {bad[0]} at ({first.real:.6g}, {first.imag:.6g})); "
-        "enlarge the cage so that it encloses them"
-    )
+    if not inside.all():
+        where = "outside" if allow_boundary else "outside or on the boundary of"
+        raise outside_error(name, z, np.flatnonzero(~inside), where)
 
 
 def check_distinct(z: np.ndarray, scale: float, name: str) -> None:
