@@ -186,8 +186,8 @@ def _deformation_input(mesh, positions, keys):
 def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
     """Current targets (and derivative targets) in the rest frame.
 
-    Pointers come from the original ``settings``; animatable values from the
-    evaluated copy ``live``.
+    Pointers come from ``settings``, method and options from ``live`` (the
+    same group today; kept apart so a caller may pass other option values).
     """
     method = live.method
     derivatives = None
@@ -195,6 +195,9 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
         cage = settings.cage
         if cage is None:
             raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
+        problem = scene_io.cage_problem(cage)
+        if problem:
+            raise Fault(f"{problem}, then Rebind")
         points = scene_io.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
@@ -263,8 +266,10 @@ def _update(obj, depsgraph) -> bool:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")
     source = _deformation_input(mesh, data.positions, data.keys)
-    evaluated = obj.evaluated_get(depsgraph)
-    live = evaluated.complex_deform if evaluated.is_evaluated else settings  # animated values
+    # Settings come from the original: the animation system writes animated
+    # values back to it for the active depsgraph, while the evaluated copy can
+    # be stale (it is not re-evaluated when only ID properties change).
+    live = settings
     if not live.enabled:
         if item.signature == "disabled":
             return False

@@ -66,16 +66,18 @@ def cage_problem(cage) -> str | None:
 def cage_world(cage, depsgraph) -> np.ndarray:
     """The evaluated cage (hooks, shape keys, animation applied) as a world-space polyline ``(n, 3)``."""
     evaluated = cage.evaluated_get(depsgraph)
-    if not evaluated.is_evaluated:
-        raise Fault(f"the cage '{cage.name}' is not in this scene's view layer: link it back or rebind")
-    mesh = evaluated.to_mesh()
+    mesh = evaluated.to_mesh() if evaluated.is_evaluated else None
+    if mesh is None:
+        raise Fault(f"the cage '{cage.name}' is not in this scene's view layer: link it back, or pick another "
+                    "cage and Rebind")
     try:
         n = len(mesh.vertices)
         co = np.empty(n * 3, dtype=np.float32)
         mesh.vertices.foreach_get("co", co)
         if len(mesh.edges) != n:
             raise Fault(f"the cage '{cage.name}' does not evaluate to one closed polyline "
-                        f"({n} points, {len(mesh.edges)} edges): remove generating modifiers")
+                        f"({n} points, {len(mesh.edges)} edges): remove extra splines or generating modifiers, "
+                        "then Rebind")
     finally:
         evaluated.to_mesh_clear()
     return transform(as_array(evaluated.matrix_world), co.reshape(-1, 3).astype(np.float64))
