@@ -1,0 +1,190 @@
+"""Frame-update benchmark inside bpy: the installed extension vs Blender's Mesh Deform.
+
+    .venv/bin/python benchmarks/bench_blender.py [--repeats 30]
+
+A plane of 111 x 111 = 12321 vertices, a cage of 272 points and 26 control
+empties (the paper's sizes).  "update" is the extension's own work for one
+frame (read the evaluated targets, one matvec, write the vertices); "frame"
+is end to end: move a control, let the depsgraph evaluate (our handler runs
+inside it) -- the same measure as Mesh Deform's, whose cage is an extruded
+copy of the 272-gon bound at precision 5.  Then P2P on 250000 vertices.
+"""
+
+import argparse
+import importlib
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="complex_deform_bench_")
+
+import bpy  # noqa: E402  (after BLENDER_USER_RESOURCES)
+import numpy as np  # noqa: E402
+
+N_CAGE, N_CONTROLS = 272, 26
+
+
+def install():
+    out = Path(tempfile.mkdtemp(prefix="complex_deform_dist_"))
+    result = subprocess.run([sys.executable, str(ROOT / "tools" / "build_extension.py"), "--out", str(out)],
+                            check=True, capture_output=True, text=True)
+    zip_path = result.stdout.strip().splitlines()[-1]
+    bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+    return importlib.import_module("bl_ext.user_default.complex_deform")
+
+
+def cage_outline(n=N_CAGE, radius=2.4):
+    t = 2 * np.pi * np.arange(n) / n
+    r = radius * (1 + 0.08 * np.sin(5 * t))  # a wobbly, non-convex-ish outline
+    return np.column_stack([r * np.cos(t), r * np.sin(t)])
+
+
+def make_plane(subdivisions):
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=subdivisions, y_subdivisions=subdivisions, size=2.6)
+    return bpy.context.object
+
+
+def make_curve_cage(points):
+    curve = bpy.data.curves.new("Cage", "CURVE")
+    spline = curve.splines.new("POLY")
+    spline.points.add(len(points) - 1)
+    spline.points.foreach_set("co", np.column_stack([points, np.zeros(len(points)), np.ones(len(points))]).ravel())
+    spline.use_cyclic_u = True
+    obj = bpy.data.objects.new("Cage", curve)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def make_prism_cage(points, half_height=0.5):
+    """The 272-gon extruded along the normal: a closed mesh for Mesh Deform."""
+    n = len(points)
+    verts = [(x, y, -half_height) for x, y in points] + [(x, y, half_height) for x, y in points]
+    sides = [(i, (i + 1) % n, n + (i + 1) % n, n + i) for i in range(n)]
+    faces = sides + [tuple(reversed(range(n))), tuple(range(n, 2 * n))]
+    mesh = bpy.data.meshes.new("Prism")
+    mesh.from_pydata(verts, [], faces)
+    obj = bpy.data.objects.new("Prism", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def make_controls():
+    collection = bpy.data.collections.new("Controls")
+    bpy.context.scene.collection.children.link(collection)
+    rng = np.random.default_rng(1)
+    angles = 2 * np.pi * np.arange(N_CONTROLS) / N_CONTROLS
+    empties = []
+    for index, angle in enumerate(angles):
+        radius = 0.6 + 0.5 * rng.random()
+        empty = bpy.data.objects.new(f"E{index:02d}", None)
+        empty.location = (radius * np.cos(angle), radius * np.sin(angle), 0)
+        collection.objects.link(empty)
+        empties.append(empty)
+    return collection, empties
+
+
+def activate(obj):
+    bpy.context.view_layer.objects.active = obj
+    obj.select_set(True)
+
+
+def median_ms(samples):
+    return 1000 * statistics.median(samples)
+
+
+def time_extension(ext, plane, move, repeats):
+    """(update ms, frame ms): the extension's own update, and move + depsgraph evaluation."""
+    evaluate, runtime = ext.blender.evaluate, ext.blender.runtime
+    updates, frames = [], []
+    for step in range(repeats):
+        move(step)
+        started = time.perf_counter()
+        bpy.context.view_layer.update()  # our depsgraph handler deforms inside this
+        frames.append(time.perf_counter() - started)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        runtime._entries[plane.name].signature = None  # force the full update again
+        started = time.perf_counter()
+        wrote = evaluate.update(plane, depsgraph)
+        updates.append(time.perf_counter() - started)
+        assert wrote and plane.complex_deform.last_error == "", plane.complex_deform.last_error
+    return median_ms(updates), median_ms(frames)
+
+
+def bench_extension(ext, method, subdivisions, repeats):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    plane = make_plane(subdivisions)
+    cage = make_curve_cage(cage_outline())
+    collection, empties = make_controls()
+    activate(plane)
+    settings = plane.complex_deform
+    settings.cage, settings.controls, settings.method = cage, collection, method
+    started = time.perf_counter()
+    bpy.ops.complex_deform.bind()
+    bind_s = time.perf_counter() - started
+    assert settings.is_bound, settings.last_error
+
+    def move(step):
+        if method == "P2P":
+            empties[step % N_CONTROLS].location.x += 0.01 * (1 if step % 2 else -1)
+        else:
+            point = cage.data.splines[0].points[step % N_CAGE]
+            point.co.x += 0.01 * (1 if step % 2 else -1)
+            cage.data.update_tag()
+
+    update_ms, frame_ms = time_extension(ext, plane, move, repeats)
+    return len(plane.data.vertices), bind_s, update_ms, frame_ms
+
+
+def bench_mesh_deform(subdivisions, repeats):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    plane = make_plane(subdivisions)
+    prism = make_prism_cage(cage_outline())
+    modifier = plane.modifiers.new("MeshDeform", "MESH_DEFORM")
+    modifier.object, modifier.precision = prism, 5
+    activate(plane)
+    started = time.perf_counter()
+    bpy.ops.object.meshdeform_bind(modifier=modifier.name)
+    bpy.context.view_layer.update()  # the bind happens on the next evaluation
+    bind_s = time.perf_counter() - started
+    assert modifier.is_bound
+    frames = []
+    for step in range(repeats):
+        vertex = prism.data.vertices[step % N_CAGE]
+        vertex.co.x += 0.01 * (1 if step % 2 else -1)
+        prism.data.update_tag()
+        started = time.perf_counter()
+        bpy.context.view_layer.update()
+        frames.append(time.perf_counter() - started)
+    return len(plane.data.vertices), bind_s, median_ms(frames)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=30)
+    args = parser.parse_args()
+    ext = install()
+    rows = []
+    for method in ("P2P", "CAUCHY_GREEN", "SZEGO"):
+        m, bind_s, update_ms, frame_ms = bench_extension(ext, method, 110, args.repeats)
+        rows.append((method, m, bind_s, update_ms, frame_ms))
+    m, md_bind, md_frame = bench_mesh_deform(110, args.repeats)
+    rows.append(("MESH_DEFORM (Blender)", m, md_bind, float("nan"), md_frame))
+    m, bind_s, update_ms, frame_ms = bench_extension(ext, "P2P", 499, max(5, args.repeats // 3))
+    rows.append(("P2P 250k", m, bind_s, update_ms, frame_ms))
+
+    print(f"\n{'method':<22}{'verts':>8}{'bind s':>9}{'update ms':>11}{'frame ms':>10}"
+          f"{'MD frame / frame':>18}{'bind / MD bind':>16}")
+    for name, m, bind_s, update_ms, frame_ms in rows:
+        ratio = md_frame / frame_ms
+        print(f"{name:<22}{m:>8}{bind_s:>9.3f}{update_ms:>11.3f}{frame_ms:>10.3f}{ratio:>18.1f}{bind_s / md_bind:>16.2f}")
+    print("\nupdate: the extension's read targets + matvec + write; frame: move a control and evaluate the "
+          "depsgraph (handler inside); medians over", args.repeats, "repeats")
+
+
+if __name__ == "__main__":
+    main()
