@@ -80,9 +80,6 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
     settings = obj.complex_deform
     method = settings.method
-    if method == "HARMONIC" and not scipy_available():
-        raise Fault("the Harmonic method needs SciPy, which this Blender does not include; "
-                    "pick Mean Value (the closest baseline) or a conformal method")
     cage = settings.cage
     if method in CAGE_METHODS or cage is not None:
         problem = scene_io.cage_problem(cage)

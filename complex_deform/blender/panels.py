@@ -2,7 +2,6 @@
 
 import bpy
 
-from . import evaluate
 from .properties import CAGE_METHODS, CONTROL_METHODS
 
 
@@ -25,8 +24,6 @@ class OBJECT_PT_complex_deform(bpy.types.Panel):
 
         layout.prop(settings, "enabled")
         layout.prop(settings, "method")
-        if method == "HARMONIC" and not evaluate.scipy_available():
-            layout.label(text="Harmonic needs SciPy, not included in this Blender", icon="ERROR")
         layout.prop(settings, "cage")
         if method in CONTROL_METHODS:
             layout.prop(settings, "controls")

@@ -6,9 +6,12 @@ this group and from the runtime cache, so showing it never writes to the
 scene (a write from a depsgraph handler would trigger another update).
 """
 
+import importlib.util
+
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+from ..core.p2p import DEFAULT_SMOOTHNESS
 from . import rest, runtime
 
 METHOD_ITEMS = [
@@ -19,8 +22,12 @@ METHOD_ITEMS = [
     ("MLS_RIGID", "MLS Rigid", "Control empties: moving least squares, rigid (baseline)"),
     ("MLS_AFFINE", "MLS Affine", "Control empties: moving least squares, affine (baseline)"),
     ("MEAN_VALUE", "Mean Value", "Cage: mean-value coordinates, not conformal (baseline)"),
-    ("HARMONIC", "Harmonic", "Cage: harmonic coordinates, not conformal (baseline; needs SciPy)"),
 ]
+# Harmonic coordinates need SciPy, which Blender does not ship: offer the
+# method only where it works.  Last in the list, so the others keep their
+# stored indices either way.
+if importlib.util.find_spec("scipy") is not None:
+    METHOD_ITEMS.append(("HARMONIC", "Harmonic", "Cage: harmonic coordinates, not conformal (baseline)"))
 
 CAGE_METHODS = {"CAUCHY_GREEN", "SZEGO", "MEAN_VALUE", "HARMONIC", "P2P"}
 CONTROL_METHODS = {"P2P", "MLS_SIMILARITY", "MLS_RIGID", "MLS_AFFINE"}
@@ -45,7 +52,7 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
     )
     method: EnumProperty(name="Method", items=METHOD_ITEMS, default="CAUCHY_GREEN")
     smoothness: FloatProperty(
-        name="Smoothness", default=0.01, min=0.0, soft_max=1.0, precision=4, step=0.1,
+        name="Smoothness", default=DEFAULT_SMOOTHNESS, min=0.0, soft_max=0.001, precision=6, step=0.001,
         description="Point to Point: trade-off between meeting the empties and keeping the map smooth "
         "(scale-free; higher is smoother)",
         options={"ANIMATABLE"},
