@@ -21,12 +21,20 @@ from .samples import grid_inside, two_legged_figure
 
 HIP = 1.45 + 1.6j
 ANGLE = np.radians(40)
+RIGHT_LEG = [1, 3]  # right foot and right knee in ``two_legged_figure``
 
 
 def bend_right_leg(cage: np.ndarray) -> np.ndarray:
     """Swing the right leg's cage points outward about the hip, fading in below it."""
     below = np.clip((HIP.imag - cage.imag) / 0.4, 0, 1) * (cage.real >= 1.0)
     return HIP + (cage - HIP) * np.exp(1j * ANGLE * below)
+
+
+def swing_right_leg_controls(controls: np.ndarray) -> np.ndarray:
+    """The right foot and knee controls swung like the cage in ``bend_right_leg``."""
+    dragged = controls.copy()
+    dragged[RIGHT_LEG] = HIP + (controls[RIGHT_LEG] - HIP) * np.exp(1j * ANGLE)
+    return dragged
 
 
 def boundary_misfit(cage, u, target) -> float:
@@ -52,8 +60,7 @@ def run(out_dir: str) -> None:
     left_leg = (points.real < 0.9) & (points.imag < 1.2)
 
     bent_cage = bend_right_leg(cage)
-    dragged = controls.copy()
-    dragged[1] = HIP + (controls[1] - HIP) * np.exp(1j * ANGLE)
+    dragged = swing_right_leg_controls(controls)
 
     rows = []
     panels = [panel(points, colors, cage, controls)]

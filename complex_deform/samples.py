@@ -20,12 +20,14 @@ def two_legged_figure(spacing: float = 0.1):
     the shape (the situation of the paper's Fig. 12).
 
     Returns ``(cage, controls, names)``: a counter-clockwise cage, control
-    points at the feet, hips and shoulders, and their names.
+    points at the feet, knees, hips and shoulders, and their names.
     """
     corners = [0, 0.9, 0.9 + 1.6j, 1.0 + 1.6j, 1.0, 1.9, 1.9 + 3.0j, 3.0j]
     cage = resample_outline(corners, spacing)
-    controls = np.array([0.45 + 0.3j, 1.45 + 0.3j, 0.95 + 2.0j, 0.4 + 2.7j, 1.5 + 2.7j])
-    names = ["left foot", "right foot", "hips", "left shoulder", "right shoulder"]
+    controls = np.array([0.45 + 0.3j, 1.45 + 0.3j, 0.45 + 0.9j, 1.45 + 0.9j,
+                         0.95 + 2.0j, 0.4 + 2.7j, 1.5 + 2.7j])
+    names = ["left foot", "right foot", "left knee", "right knee", "hips",
+             "left shoulder", "right shoulder"]
     return cage, controls, names
 
 
