@@ -86,11 +86,4 @@ class COMPLEX_DEFORM_OT_unbind(bpy.types.Operator):
 classes = (COMPLEX_DEFORM_OT_bind, COMPLEX_DEFORM_OT_rebind, COMPLEX_DEFORM_OT_unbind)
 
 
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)

@@ -68,11 +68,4 @@ def _wrap(text, width):
 classes = (OBJECT_PT_complex_deform,)
 
 
-def register():
-    for cls in classes:
-        bpy.utils.register_class(cls)
-
-
-def unregister():
-    for cls in reversed(classes):
-        bpy.utils.unregister_class(cls)
+register, unregister = bpy.utils.register_classes_factory(classes)
