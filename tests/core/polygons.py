@@ -66,8 +66,8 @@ def inward_normal(poly: np.ndarray, edge: int) -> complex:
 
 
 def _complex_quad(func, limit=400):
-    re = quad(lambda t: func(t).real, 0, 1, epsabs=1e-14, epsrel=1e-13, limit=limit)[0]
-    im = quad(lambda t: func(t).imag, 0, 1, epsabs=1e-14, epsrel=1e-13, limit=limit)[0]
+    re = quad(lambda t: func(t).real, 0, 1, epsabs=1e-13, epsrel=1e-12, limit=limit)[0]
+    im = quad(lambda t: func(t).imag, 0, 1, epsabs=1e-13, epsrel=1e-12, limit=limit)[0]
     return re + 1j * im
 
 
