@@ -18,6 +18,7 @@ from .geometry import Cage, as_points, check_distinct, check_inside, make_cage, 
 CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
 CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
 METHODS = CAGE_METHODS + CONTROL_METHODS
+DERIVATIVE_METHODS = ("cauchy_green", "szego", "p2p")
 
 # The largest matrix a bind may store unless the caller raises the limit.
 DEFAULT_MEMORY_LIMIT = 1 << 30
@@ -132,9 +133,11 @@ def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> Non
         )
 
 
-def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool):
-    """Fill ``out`` with ``C(z) @ right``; refuse points the winding puts outside."""
-    winding = cg.coordinates_times(cage, z, right, out)
+def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
+                        derivative: bool = False):
+    """Fill ``out`` with ``C(z) @ right`` (``C'(z) @ right`` for the derivative);
+    refuse points the winding puts outside."""
+    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative))
     if not allow_outside:
         outside = np.flatnonzero(winding < 0.5)
         if outside.size:
@@ -151,6 +154,7 @@ def bind(
     dtype=np.complex64,
     memory_limit: int = DEFAULT_MEMORY_LIMIT,
     allow_outside: bool = False,
+    derivative: bool = False,
     **params,
 ) -> Deformer:
     """Precompute a deformer for ``points`` inside ``cage``.
@@ -161,6 +165,11 @@ def bind(
     ``samples_per_edge``, ``exact`` and ``derivative_targets`` for P2P,
     ``samples_per_edge`` for Szegő, ``alpha`` for MLS, ``resolution`` for
     harmonic.  Points outside the cage are refused unless ``allow_outside``.
+
+    ``derivative=True`` (conformal cage-based methods: Cauchy–Green, Szegő,
+    P2P) binds the map's complex derivative instead: ``deform(targets)``
+    then returns ``g'`` at the points, whose modulus is the local scale and
+    whose argument the local rotation (zero where the map folds).
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
@@ -181,10 +190,16 @@ def bind(
     elif control_points is not None:
         raise ValueError(f"control_points: the {method} method is driven by the cage alone")
 
+    if derivative and method not in DERIVATIVE_METHODS:
+        raise ValueError(
+            f"derivative: only {', '.join(DERIVATIVE_METHODS)} are holomorphic maps "
+            f"with derivative coordinates, not {method}"
+        )
     builder = _BUILDERS[method]
     deformer = builder(
         cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,
-        real_dtype=real_dtype, memory_limit=memory_limit, allow_outside=allow_outside, params=params,
+        real_dtype=real_dtype, memory_limit=memory_limit, allow_outside=allow_outside,
+        derivative=derivative, params=params,
     )
     deformer.bind_seconds = time.perf_counter() - started
     deformer.params = dict(params)
@@ -205,26 +220,26 @@ def _no_params(method: str, params: dict, allowed=()):
         )
 
 
-def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, params, **_):
+def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
     _no_params("cauchy_green", params)
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, None, matrix, allow_outside)
+    _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
     return Deformer("cauchy_green", cage.to_caller(matrix), cage.to_caller(cage.vertices))
 
 
-def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, params, **_):
+def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
     from .szego import szego_correction
 
     _no_params("szego", params, ("samples_per_edge",))
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
     M = szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, M, matrix, allow_outside)
+    _cauchy_green_times(cage, z, M, matrix, allow_outside, derivative)
     return Deformer("szego", cage.to_caller(matrix), cage.to_caller(cage.vertices))
 
 
-def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, params, **_):
+def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
     from .p2p import p2p_correction
 
     _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
@@ -232,12 +247,14 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
     p, k = controls.size, N.shape[1]
     _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
     matrix = np.empty((z.size, k), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, N, matrix, allow_outside)
+    _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
     offset = None
     if k <= 1 and p == k:
         # No control: the identity; one: its coordinate is the constant 1, so
-        # adding the rest offset turns "everything onto the target" into a translation.
-        offset = (z - controls.sum()).astype(complex_dtype)
+        # adding the rest offset turns "everything onto the target" into a
+        # translation (whose derivative is 1).
+        rest_offset = np.ones(z.size) if derivative else z - controls.sum()
+        offset = rest_offset.astype(complex_dtype)
     return Deformer(
         "p2p", matrix, controls, offset=offset, n_derivatives=k - p,
         rest_derivatives=np.ones(k - p, complex),

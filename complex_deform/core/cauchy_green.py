@@ -92,8 +92,8 @@ def _coordinates_chunk(cage: Cage, z: np.ndarray):
     return C, winding
 
 
-def _derivative_chunk(cage: Cage, z: np.ndarray, order: int):
-    B, B_next, L, _, rows, vertex = _edge_logs(cage, z)
+def _derivative_chunk(cage: Cage, z: np.ndarray, order: int, with_winding: bool = False):
+    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
     if rows.size:
         raise ValueError(
             f"derivative coordinates are singular at cage vertices: point "
@@ -104,7 +104,8 @@ def _derivative_chunk(cage: Cage, z: np.ndarray, order: int):
         per_edge = L / cage.edges[None, :]
     else:
         per_edge = 1.0 / (B * B_next)
-    return (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I
+    D = (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I
+    return (D, winding) if with_winding else D
 
 
 def _chunk_rows(n: int) -> int:
@@ -133,15 +134,20 @@ def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | 
     return out
 
 
-def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray) -> np.ndarray:
-    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``), internal column order.
+def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray,
+                      order: int = 0) -> np.ndarray:
+    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``), internal column order;
+    ``order`` 1 or 2 uses the derivative coordinates instead.
 
     Returns the winding number of each point, computed on the way.
     """
     winding = np.empty(z.size)
 
     def work(points, rows):
-        C, winding[rows] = _coordinates_chunk(cage, points)
+        if order:
+            C, winding[rows] = _derivative_chunk(cage, points, order, with_winding=True)
+        else:
+            C, winding[rows] = _coordinates_chunk(cage, points)
         return C if right is None else C @ right
 
     map_chunks(cage, z, work, out)

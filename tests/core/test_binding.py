@@ -59,3 +59,22 @@ def test_clockwise_cage_takes_targets_in_the_callers_order():
     ccw = bind("szego", CAGE, POINTS, dtype=np.complex128).deform(targets)
     cw = bind("szego", CAGE[::-1], POINTS, dtype=np.complex128).deform(targets[::-1])
     assert np.abs(cw - ccw).max() < 1e-11
+
+
+@pytest.mark.parametrize("method", ["cauchy_green", "szego", "p2p"])
+def test_derivative_deformer_matches_finite_differences_of_the_map(method):
+    controls = CONTROLS if method == "p2p" else None
+    deformer = bind(method, CAGE, POINTS, controls, dtype=np.complex128)
+    slope = bind(method, CAGE, POINTS, controls, dtype=np.complex128, derivative=True)
+    targets = deformer.rest_targets * np.exp(0.2j) + 0.1 * np.sin(np.arange(deformer.n_targets))
+    h = 1e-6
+    shifted = [bind(method, CAGE, POINTS + d, controls, dtype=np.complex128).deform(targets) for d in (h, -h)]
+    assert np.abs(slope.deform(targets) - (shifted[0] - shifted[1]) / (2 * h)).max() < 1e-6
+    assert np.abs(slope.deform(deformer.rest_targets) - 1).max() < 1e-9  # identity: g' = 1
+
+
+def test_derivative_of_a_lone_control_translation_is_one_and_baselines_refuse():
+    slope = bind("p2p", CAGE, POINTS, [1.5 + 0.2j], derivative=True)
+    assert np.abs(slope.deform([2 + 1j]) - 1).max() < 1e-6
+    with pytest.raises(ValueError, match="holomorphic"):
+        bind("mean_value", CAGE, POINTS, derivative=True)
