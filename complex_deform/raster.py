@@ -84,3 +84,45 @@ def write_png(path, pixels: np.ndarray) -> Path:
     path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header)
                      + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
     return path
+
+
+# Anchors of a dark-to-bright heat ramp (close to matplotlib's "magma"): luminance rises
+# monotonically, so brighter always means a larger value, in colour or in grey.
+_HEAT = np.array([[0.0, 0.0, 0.02], [0.23, 0.06, 0.44], [0.55, 0.16, 0.51], [0.87, 0.29, 0.41],
+                  [0.99, 0.57, 0.36], [0.99, 0.99, 0.75]])
+
+
+def colormap(values: np.ndarray, vmin: float = 0.0, vmax: float = 1.0) -> np.ndarray:
+    """RGB ``(k, 3)`` heat colours of ``values`` scaled from ``vmin`` (dark) to ``vmax`` (bright)."""
+    t = np.clip((np.asarray(values, dtype=float) - vmin) / max(vmax - vmin, 1e-300), 0, 1)
+    x = t * (len(_HEAT) - 1)
+    low = np.minimum(x.astype(int), len(_HEAT) - 2)
+    w = (x - low)[..., None]
+    return _HEAT[low] * (1 - w) + _HEAT[low + 1] * w
+
+
+def luminance(rgb: np.ndarray) -> np.ndarray:
+    return np.asarray(rgb)[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def to_pixel(canvas: Canvas, z) -> tuple[np.ndarray, np.ndarray]:
+    """(row, column) of world points ``z`` on ``canvas`` (points off the canvas dropped)."""
+    row, col, _keep = canvas._to_pixel(np.asarray(z))
+    return row, col
+
+
+def read_png(path) -> np.ndarray:
+    """Read back a PNG written by ``write_png`` (8-bit RGB, filter 0) as ``(h, w, 3)`` in [0, 1]."""
+    data = Path(path).read_bytes()
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError(f"{path}: not a PNG file")
+    pos, chunks = 8, {}
+    while pos < len(data):
+        length, kind = struct.unpack(">I4s", data[pos:pos + 8])
+        chunks[kind] = chunks.get(kind, b"") + data[pos + 8:pos + 8 + length]
+        pos += 12 + length
+    w, h, depth, color = struct.unpack(">IIBB", chunks[b"IHDR"][:10])
+    rows = np.frombuffer(zlib.decompress(chunks[b"IDAT"]), np.uint8).reshape(h, 1 + 3 * w)
+    if (depth, color) != (8, 2) or rows[:, 0].any():
+        raise ValueError(f"{path}: only PNGs as write_png makes them (8-bit RGB, no row filters) are read")
+    return rows[:, 1:].reshape(h, w, 3) / 255.0

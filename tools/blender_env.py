@@ -1,0 +1,55 @@
+"""Headless Blender with the *installed* extension, for scripts outside pytest.
+
+    from tools import blender_env
+    blender_env.use_private_user_folder()   # before the first ``import bpy``
+    module = blender_env.install_extension()
+
+Blender reads ``BLENDER_USER_RESOURCES`` once, when ``bpy`` is first
+imported, so a private folder must be chosen before that; the extension is
+then built from the source tree and installed from its zip, exactly as an
+artist's *Install from Disk* would (the source tree is never imported as the
+add-on).  ``tests/blender/conftest.py`` does the same for the tests.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+EXTENSION_MODULE = "bl_ext.user_default.complex_deform"
+
+
+def use_private_user_folder() -> Path:
+    """Point Blender at a fresh user folder unless one is set or bpy is already loaded."""
+    if "BLENDER_USER_RESOURCES" not in os.environ:
+        if "bpy" in sys.modules:
+            raise RuntimeError("bpy was imported before a private Blender user folder was chosen")
+        os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="complex_deform_user_")
+    return Path(os.environ["BLENDER_USER_RESOURCES"])
+
+
+def install_extension(zip_path: Path | None = None):
+    """Build (unless ``zip_path`` is given), install and enable the extension; return its module.
+
+    Installing again in the same process is a no-op: the enabled module is returned.
+    """
+    if EXTENSION_MODULE in sys.modules:
+        return sys.modules[EXTENSION_MODULE]
+    use_private_user_folder()
+    import bpy
+
+    if zip_path is None:
+        sys.path.insert(0, str(ROOT / "tools"))
+        import build_extension
+
+        zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="complex_deform_dist_")))
+    result = bpy.ops.extensions.package_install_files(
+        filepath=str(zip_path), repo="user_default", enable_on_install=True
+    )
+    if result != {"FINISHED"}:
+        raise RuntimeError(f"installing {zip_path} failed: {result}")
+    return importlib.import_module(EXTENSION_MODULE)
