@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-core bench build clean
+.PHONY: demo figures scenes test test-core bench build clean
 
 $(STAMP): requirements.txt
 	$(PYTHON) -m venv $(VENV)
@@ -12,8 +12,18 @@ $(STAMP): requirements.txt
 	$(PY) -m pip install --quiet -r requirements.txt
 	touch $(STAMP)
 
+# The main job: the core demo picture, then a sample scene built, played and rendered in Blender.
 demo: $(STAMP)
 	$(PY) -m complex_deform.demo --out out
+	$(PY) sample_scenes/play.py --out out --scene figure
+
+# The docs' figures (docs/images/*.png), pure NumPy.
+figures: $(STAMP)
+	$(PY) tools/render_figures.py --out docs/images
+
+# Every sample .blend in out/scenes.
+scenes: $(STAMP)
+	$(PY) sample_scenes/build.py --out out/scenes
 
 test: $(STAMP)
 	$(PY) -m pytest -q tests

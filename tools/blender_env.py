@@ -13,8 +13,10 @@ add-on).  ``tests/blender/conftest.py`` does the same for the tests.
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -23,12 +25,19 @@ ROOT = Path(__file__).resolve().parent.parent
 EXTENSION_MODULE = "bl_ext.user_default.complex_deform"
 
 
+def _temporary_folder(prefix: str) -> str:
+    """A temporary folder removed when this process exits."""
+    folder = tempfile.mkdtemp(prefix=prefix)
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
+
+
 def use_private_user_folder() -> Path:
     """Point Blender at a fresh user folder unless one is set or bpy is already loaded."""
     if "BLENDER_USER_RESOURCES" not in os.environ:
         if "bpy" in sys.modules:
             raise RuntimeError("bpy was imported before a private Blender user folder was chosen")
-        os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="complex_deform_user_")
+        os.environ["BLENDER_USER_RESOURCES"] = _temporary_folder("complex_deform_user_")
     return Path(os.environ["BLENDER_USER_RESOURCES"])
 
 
@@ -46,7 +55,7 @@ def install_extension(zip_path: Path | None = None):
         sys.path.insert(0, str(ROOT / "tools"))
         import build_extension
 
-        zip_path = build_extension.build(Path(tempfile.mkdtemp(prefix="complex_deform_dist_")))
+        zip_path = build_extension.build(Path(_temporary_folder("complex_deform_dist_")))
     result = bpy.ops.extensions.package_install_files(
         filepath=str(zip_path), repo="user_default", enable_on_install=True
     )
