@@ -271,7 +271,9 @@ def offset_region(loops: list[np.ndarray], margin: float, cells: int = 100) -> n
     # Unsigned distance is enough: the outer boundary of {distance < margin}
     # is the grown region's; deep inside points only make holes, dropped here.
     distance = region_distance(coarse, grid).reshape(ys.size, xs.size)
-    found = [loop for loop in contours(-distance, -margin) if signed_area(loop) > 0]
+    # Half a cell more: the grid cuts the offset's inward corners (where arcs
+    # from two parts of the boundary meet) by up to about that much.
+    found = [loop for loop in contours(-distance, -(margin + step / 2)) if signed_area(loop) > 0]
     if not found:
         raise ValueError("offset: the region is empty")
     best = max(found, key=signed_area)

@@ -208,9 +208,11 @@ def test_controls_at_cursor_and_at_selected_vertices(scene, disc_png):
     # At selected vertices, in Edit Mode.
     chosen = [3, 50, 120]
     mesh = plane.data
-    for elements in (mesh.polygons, mesh.edges):
-        elements.foreach_set("select", np.zeros(len(elements), dtype=bool))
-    mesh.vertices.foreach_set("select", np.isin(np.arange(len(mesh.vertices)), chosen))
+    bpy.ops.object.mode_set(mode="EDIT")
+    bpy.ops.mesh.select_all(action="DESELECT")
+    bpy.ops.object.mode_set(mode="OBJECT")
+    for index in chosen:
+        mesh.vertices[index].select = True
     bpy.ops.object.mode_set(mode="EDIT")
     assert bpy.ops.complex_deform.add_control(at="SELECTED") == {"FINISHED"}
     bpy.ops.object.mode_set(mode="OBJECT")
@@ -219,7 +221,8 @@ def test_controls_at_cursor_and_at_selected_vertices(scene, disc_png):
     expected = sorted(tuple(plane.matrix_world @ plane.data.vertices[i].co) for i in chosen)
     got = sorted(tuple(e.location) for e in empties[1:])
     assert np.allclose(got, expected, atol=1e-6)
-    mesh.vertices.foreach_set("select", np.zeros(len(mesh.vertices), dtype=bool))
+    for vertex in mesh.vertices:
+        vertex.select = False
     with pytest.raises(RuntimeError, match="no vertex"):
         bpy.ops.complex_deform.add_control(at="SELECTED")
 
