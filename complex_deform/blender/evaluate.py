@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from .. import core
-from . import rest, runtime, scene_io
+from . import overlay, rest, runtime, scene_io
 from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
 from .scene_io import Fault
 
@@ -41,8 +41,11 @@ def settings_key(settings) -> tuple:
     return (method, float(settings.smoothness), bool(settings.exact_pins), bool(settings.use_control_rotation))
 
 
-def build_deformer(data: rest.Rest, key: tuple):
-    """``core.bind`` on the rest data for settings ``key`` (a ValueError says what is wrong)."""
+def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
+    """``core.bind`` on the rest data for settings ``key`` (a ValueError says what is wrong).
+
+    ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
+    """
     method = key[0]
     xy = scene_io.to_plane(data.xyz)
     if method == "HARMONIC" and not scipy_available():
@@ -54,7 +57,7 @@ def build_deformer(data: rest.Rest, key: tuple):
     if method in CAGE_METHODS and data.cage.size == 0:
         raise ValueError(f"the {_label(method)} method needs a cage curve: set Cage and rebind")
     if method in CAGE_METHODS - CONTROL_METHODS:
-        return core.bind(core_method(method), data.cage, xy)
+        return core.bind(core_method(method), data.cage, xy, derivative=derivative)
     cage = data.cage if data.cage.size else None
     params = {}
     if method == "P2P":
@@ -62,7 +65,7 @@ def build_deformer(data: rest.Rest, key: tuple):
         params = {"smoothness": smoothness, "exact": exact}
         if use_rotation:
             params["derivative_targets"] = list(range(data.controls.size))
-    return core.bind(core_method(method), cage, xy, data.controls, **params)
+    return core.bind(core_method(method), cage, xy, data.controls, derivative=derivative, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -271,6 +274,7 @@ def _update(obj, depsgraph) -> bool:
         if item.signature == "disabled":
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
+        overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
     key, targets, derivatives, to_local, signature = _inputs(obj, settings, live, item, depsgraph)
@@ -281,6 +285,7 @@ def _update(obj, depsgraph) -> bool:
     xyz = np.column_stack([moved.real, moved.imag, data.xyz[:, 2]])
     positions = scene_io.transform(to_local, xyz).astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
+    overlay.refresh(obj, item, key, targets, derivatives, moved)
     item.signature = signature
     return True
 

@@ -12,7 +12,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..core.p2p import DEFAULT_SMOOTHNESS
-from . import rest, runtime
+from . import overlay, rest, runtime
 
 METHOD_ITEMS = [
     ("CAUCHY_GREEN", "Cauchy-Green", "Cage: conformal, the paper's basic coordinates (Green coordinates in 2D)"),
@@ -69,6 +69,11 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
     enabled: BoolProperty(
         name="Enabled", default=True, options={"ANIMATABLE"},
         description="Deform the mesh; when off the rest shape is shown",
+    )
+    show_distortion: BoolProperty(
+        name="Show Distortion", default=False, update=overlay.toggled,
+        description="Write the map's local scale as the color attribute 'complex_deform_distortion' "
+        "(blue shrinks, white keeps, red grows; green marks folds) on every update",
     )
 
     # Read-only status.
