@@ -49,7 +49,7 @@ def _live(scene, plane, frames=FRAMES):
         scene.frame_set(frame)
         shown[frame] = bs.positions(plane)
     scene.frame_set(1)
-    assert np.abs(shown[3] - shown[1]).max() > 0.1  # the animation moves the plane
+    assert np.abs(shown[frames[-1]] - shown[frames[0]]).max() > 0.1  # the animation moves the plane
     return shown
 
 
@@ -185,3 +185,33 @@ def test_bad_input_cancels_and_changes_nothing(scene, tmp_path, case):
     assert len(plane.modifiers) == 0 and plane.data.shape_keys is None
     assert sorted(os.listdir(tmp_path)) == ["a_file"]
     assert np.array_equal(bs.data_positions(plane), before) and scene.frame_current == 1
+
+
+@pytest.mark.parametrize("format", ["PC2", "SHAPE_KEYS"])
+def test_meshes_with_their_own_shape_keys_bake_too(scene, tmp_path, format):
+    plane = bs.grid(subdivisions=8)
+    plane.shape_key_add(name="Basis", from_mix=False)
+    bulge = plane.shape_key_add(name="Bulge", from_mix=False)
+    for point in bulge.data:
+        point.co.z += 0.3 * (1 - point.co.x ** 2)
+    bulge.value = 0.5
+    cage = bs.bezier_circle(radius=1.8)
+    collection, empties = bs.empties([(-0.7, -0.7, 0), (0.7, -0.7, 0), (0.0, 0.8, 0)])
+    assert bs.bind(plane, cage=cage, controls=collection, method="P2P", smoothness=0.05) == {"FINISHED"}
+    for frame, x in zip((1, 2), (0.0, 0.5)):
+        empties[2].location.x = x
+        empties[2].keyframe_insert("location", frame=frame)
+    scene.frame_start, scene.frame_end = 1, 2
+    shown = _live(scene, plane, (1, 2))
+    assert np.abs(shown[1][:, 2]).max() > 0.1  # the artist's key shows
+    assert bpy.ops.complex_deform.bake(format=format, filepath=str(tmp_path / "a.pc2")) == {"FINISHED"}
+    if plane.complex_deform.is_bound:
+        _unbind(plane)
+    _assert_plays(scene, plane, shown, (1, 2))
+
+
+def test_output_panel_sits_under_the_main_panel(ext):
+    panel = bpy.types.OBJECT_PT_complex_deform_output
+    assert panel.bl_parent_id == "OBJECT_PT_complex_deform"
+    assert {"complex_deform.bake", "complex_deform.export_image"} <= {
+        f"complex_deform.{name}" for name in dir(bpy.ops.complex_deform)}
