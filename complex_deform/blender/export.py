@@ -23,6 +23,7 @@ from bpy.props import BoolProperty, IntProperty, StringProperty
 from mathutils import Matrix
 
 from . import evaluate, rest, scene_io
+from .bake import writable_target
 from .scene_io import Fault
 
 CAMERA_NAME = "Complex Deform Export Camera"
@@ -106,6 +107,7 @@ def isolated_scene(context, obj, camera, size):
         render.resolution_x, render.resolution_y = size
         render.resolution_percentage, render.pixel_aspect_x, render.pixel_aspect_y = 100, 1.0, 1.0
         render.film_transparent = True
+        render.use_lock_interface = True  # the extension's handlers may write mesh data meanwhile
         render.use_file_extension = False
         settings = render.image_settings
         settings.file_format, settings.color_mode, settings.color_depth = "PNG", "RGBA", "8"
@@ -192,8 +194,6 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
         if obj is None or obj.type != "MESH":
             name = "nothing" if obj is None else f"'{obj.name}' ({obj.type.lower()})"
             raise Fault(f"the active object is {name}: select the plane to export")
-        from .bake import writable_target  # the same checks as a cache file
-
         path = self.filepath or default_image_path(obj)
         target = writable_target(path)
         started = time.perf_counter()

@@ -122,10 +122,13 @@ def _bilinear(texture, uv):
 def test_export_matches_the_deformed_mesh_pixel_for_pixel(scene, tmp_path):
     plane = _deformed_scene()
     engine, camera_before, scenes = scene.render.engine, scene.camera, len(bpy.data.scenes)
+    deformed = bs.data_positions(plane)
     path = tmp_path / "deformed.png"
     bs.activate(plane)
     assert bpy.ops.complex_deform.export_image(filepath=str(path), keep_camera=True) == {"FINISHED"}
     assert (scene.render.engine, scene.camera, len(bpy.data.scenes)) == (engine, camera_before, scenes)
+    bpy.context.view_layer.update()
+    assert plane.complex_deform.last_error == "" and np.array_equal(bs.data_positions(plane), deformed)
     pixels = _rendered(path)
     camera = bpy.data.objects[CAMERA]
     triangles, uvs = _projected_triangles(scene, plane, camera)
