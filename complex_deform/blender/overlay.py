@@ -61,7 +61,9 @@ def refresh(obj, item, key, targets=None, derivatives=None, moved=None) -> None:
     if scale is None:
         ratio = np.abs(areas) / np.where(rest_areas == 0, 1, np.abs(rest_areas))
         scale = per_vertex(np.sqrt(ratio), triangles, rest_xy.size)
-    folded = (scale < FOLD_SCALE) | (per_vertex(flipped, triangles, rest_xy.size) > 0)
+    folded = scale < FOLD_SCALE
+    if flipped.any():  # rare: skip the scatter on ordinary frames
+        folded |= per_vertex(flipped, triangles, rest_xy.size) > 0
     write(obj.data, scale, colors(scale, folded))
 
 
