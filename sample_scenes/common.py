@@ -17,12 +17,12 @@ import numpy as np
 from mathutils import Vector
 from mathutils.geometry import delaunay_2d_cdt
 
+from complex_deform.core.binding import CAGE_METHODS
 from complex_deform.samples import grid_inside, resample_outline
 
 from . import textures
 from .shapes import Shape
 
-CAGE_METHODS = {"CAUCHY_GREEN", "SZEGO", "MEAN_VALUE", "HARMONIC"}
 FIRST_FRAME = 1
 
 
@@ -177,10 +177,11 @@ def add_copy(name: str, texture: str, shape: Shape, method: str, pose, last_fram
     location = (offset, 0.0, 0.0)
     copy = Copy(textured_plane(name, texture, shape, location), poly_cage(f"{name} cage", shape.cage, location),
                 method=method)
-    if method not in CAGE_METHODS:
+    driven_by_cage = copy.core_method in CAGE_METHODS
+    if not driven_by_cage:
         _collection, copy.empties = control_empties(f"{name} controls", shape.controls, location)
     for frame, t in key_frames(last_frame, keys):
-        if method in CAGE_METHODS:
+        if driven_by_cage:
             key_cage(copy.cage, frame, pose(t))
         else:
             key_empties(copy.empties, frame, pose(t), location)

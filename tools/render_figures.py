@@ -36,7 +36,7 @@ PANEL = 300  # pixels per square panel
 GAP = 8  # pixels between panels (``raster.side_by_side``)
 CAGE_COLOR, TARGET_COLOR = (0.25, 0.25, 0.25), (0.1, 0.3, 0.9)
 
-# Which shape each figure draws, and the poses that widen its view.
+# Which sample shape each figure draws.
 _SUBJECTS = {
     "shear": "giraffe", "cauchy_green_vs_szego": "candle", "szego_coordinate": "bird",
     "coordinates": "figure", "p2p_vs_mls": "figure", "giraffe_walk": "giraffe",
