@@ -30,7 +30,6 @@ from .geometry import (
     find_self_intersection,
     polygon_scale,
     signed_area,
-    winding_numbers,
 )
 
 # --- marching squares ---------------------------------------------------------
@@ -154,17 +153,65 @@ def trace_alpha(alpha: np.ndarray, threshold: float = 0.5) -> list[np.ndarray]:
 
 def inside_region(loops: list[np.ndarray], z: np.ndarray) -> np.ndarray:
     """Even-odd inside test of points ``z`` against all ``loops`` together."""
-    z = np.asarray(z, dtype=np.complex128)
-    parity = np.zeros(z.size, dtype=bool)
-    for loop in loops:
-        parity ^= (winding_numbers(loop, z) % 2).astype(bool)
-    return parity
+    a, b = _edges(loops)
+    return _banded(np.asarray(z, dtype=np.complex128), a, b, 0.0, _odd_crossings, False)
 
 
-def region_distance(loops: list[np.ndarray], z: np.ndarray) -> np.ndarray:
-    """Distance from each point to the nearest loop edge."""
+def region_distance(loops: list[np.ndarray], z: np.ndarray, reach: float = np.inf) -> np.ndarray:
+    """Distance from each point to the nearest loop edge, capped at ``reach``."""
     z = np.asarray(z, dtype=np.complex128)
-    return np.min([boundary_distance(loop, z) for loop in loops], axis=0)
+    if not np.isfinite(reach):
+        return np.min([boundary_distance(loop, z) for loop in loops], axis=0)
+    a, b = _edges(loops)
+    return np.minimum(_banded(z, a, b, reach, _segment_distance, reach), reach)
+
+
+def _edges(loops):
+    return np.concatenate(loops), np.concatenate([np.roll(loop, -1) for loop in loops])
+
+
+def _banded(z, a, b, reach, kernel, fill, budget=2_000_000):
+    """``kernel(points, a, b)`` per horizontal band of points, given only the edges within ``reach`` of the band.
+
+    Cuts the points-by-edges work by about the number of bands (the square
+    root of the edge count) for outlines, whose edges spread over the height.
+    """
+    out = np.full(z.size, fill)
+    if z.size == 0 or a.size == 0:
+        return out
+    count = max(1, int(np.sqrt(a.size)))
+    bounds = np.linspace(z.imag.min(), z.imag.max(), count + 1)
+    band = np.clip(np.searchsorted(bounds, z.imag, side="right") - 1, 0, count - 1)
+    order = np.argsort(band, kind="stable")
+    starts = np.searchsorted(band[order], np.arange(count + 1))
+    low = np.minimum(a.imag, b.imag) - reach
+    high = np.maximum(a.imag, b.imag) + reach
+    for k in range(count):
+        members = order[starts[k]:starts[k + 1]]
+        near = (high >= bounds[k]) & (low <= bounds[k + 1])
+        if members.size == 0 or not near.any():
+            continue
+        step = max(1, budget // int(near.sum()))
+        for first in range(0, members.size, step):
+            chunk = members[first:first + step]
+            out[chunk] = kernel(z[chunk], a[near], b[near])
+    return out
+
+
+def _odd_crossings(p, a, b):
+    """True where a ray from ``p`` towards +x crosses the edges an odd number of times."""
+    p = p[:, None]
+    straddle = (a.imag <= p.imag) != (b.imag <= p.imag)
+    rise = np.where(b.imag != a.imag, b.imag - a.imag, 1.0)
+    x = a.real + (p.imag - a.imag) * (b.real - a.real) / rise
+    return (np.sum(straddle & (x > p.real), axis=1) % 2).astype(bool)
+
+
+def _segment_distance(p, a, b):
+    p = p[:, None]
+    edge = b - a
+    t = np.clip((np.conj(edge) * (p - a)).real / np.maximum(np.abs(edge) ** 2, 1e-300), 0.0, 1.0)
+    return np.abs(p - (a + t * edge)).min(axis=1)
 
 
 def region_area(loops: list[np.ndarray]) -> float:
@@ -270,7 +317,8 @@ def offset_region(loops: list[np.ndarray], margin: float, cells: int = 100) -> n
     coarse = [loop[simplify(loop, tolerance=0.05 * step * step)] for loop in loops]
     # Unsigned distance is enough: the outer boundary of {distance < margin}
     # is the grown region's; deep inside points only make holes, dropped here.
-    distance = region_distance(coarse, grid).reshape(ys.size, xs.size)
+    # Capped: only the neighbourhood of the level matters.
+    distance = region_distance(coarse, grid, reach=margin + 3 * step).reshape(ys.size, xs.size)
     # Half a cell more: the grid cuts the offset's inward corners (where arcs
     # from two parts of the boundary meet) by up to about that much.
     found = [loop for loop in contours(-distance, -(margin + step / 2)) if signed_area(loop) > 0]
@@ -312,10 +360,10 @@ def push_out(dense: np.ndarray, kept: np.ndarray) -> np.ndarray:
     return np.where(far, fallback, meet)
 
 
-def clearance(polygon: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Signed distance of each point to ``polygon``'s boundary: positive inside."""
-    distance = boundary_distance(polygon, z)
-    return np.where(winding_numbers(polygon, z) != 0, distance, -distance)
+def clearance(polygon: np.ndarray, z: np.ndarray, reach: float = np.inf) -> np.ndarray:
+    """Signed distance of each point to ``polygon``'s boundary (capped at ``reach``): positive inside."""
+    distance = region_distance([polygon], z, reach)
+    return np.where(inside_region([polygon], z), distance, -distance)
 
 
 def enclosing_cage(loops: list[np.ndarray], points: np.ndarray, count: int, margin: float,
@@ -341,12 +389,13 @@ def enclosing_cage(loops: list[np.ndarray], points: np.ndarray, count: int, marg
         if kept.size > count:
             problem = (f"the outline cannot be simplified to {count} points without crossing itself "
                        f"(it keeps {kept.size}); ask for more points")
-        elif points.size == 0 or clearance(cage, points).min() > margin / 2:
-            return cage, margin
         else:
-            outside = int(np.sum(clearance(cage, points) <= 0))
-            problem = (f"{outside} of {points.size} points stay outside a {count}-point cage "
-                       f"even with a margin of {margin:.4g}; ask for more points or a larger margin")
+            room = clearance(cage, points, reach=margin) if points.size else np.full(1, margin)
+            if room.min() > margin / 2:
+                return cage, margin
+            problem = (f"{int(np.sum(room <= margin / 2))} of {points.size} points lie outside or within "
+                       f"{margin / 2:.4g} of a {count}-point cage even with a margin of {margin:.4g}; "
+                       "ask for more points or a larger margin")
         margin *= grow
     raise ValueError(f"cage: {problem}")
 
@@ -362,7 +411,7 @@ def lattice_points(loops: list[np.ndarray], spacing: float) -> np.ndarray:
     offsets = (np.arange(ys.size) % 2) * spacing / 2
     z = ((xs[None, :] + offsets[:, None]) + 1j * ys[:, None]).ravel()
     z = z[inside_region(loops, z)]
-    return z[region_distance(loops, z) > spacing / 2] if z.size else z
+    return z[region_distance(loops, z, reach=spacing) > spacing / 2] if z.size else z
 
 
 def spacing_for(loops: list[np.ndarray], vertex_count: int) -> float:

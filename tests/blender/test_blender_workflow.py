@@ -110,6 +110,12 @@ def test_full_rectangle_option_and_opaque_images(scene, disc_png, tmp_path):
     assert mesh_area(opaque.data) == pytest.approx(2.0 * 4 / 3, rel=1e-5)
 
 
+def test_ui_entries_are_registered(ext):
+    assert bpy.types.OBJECT_PT_complex_deform_setup.bl_parent_id == "OBJECT_PT_complex_deform"
+    names = {getattr(f, "__name__", "") for f in bpy.types.VIEW3D_MT_image_add._dyn_ui_initialize()}
+    assert "_add_menu_entry" in names
+
+
 def test_an_already_loaded_image(scene, disc_png):
     image = bpy.data.images.load(disc_png)
     assert bpy.ops.complex_deform.image_to_plane(image_name=image.name, vertex_count=300) == {"FINISHED"}
