@@ -296,3 +296,28 @@ def test_rebind_after_deleting_a_control(scene, disc_png):
     empties[0].location.x -= 0.05
     bpy.context.view_layer.update()
     assert plane.complex_deform.last_error == ""
+
+
+def test_transparency_renders_in_cycles(scene, disc_png, tmp_path):
+    """The full rectangle with the disc image: outside the disc the material is see-through."""
+    plane = make_plane(disc_png, vertex_count=100, use_alpha_outline=False)
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera.data.type, camera.data.ortho_scale = "ORTHO", 2.0
+    camera.location = (0, 0, 5)
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    render = scene.render
+    render.engine, render.resolution_x, render.resolution_y = "CYCLES", WIDTH // 2, HEIGHT // 2
+    render.resolution_percentage, render.film_transparent = 100, True
+    scene.cycles.samples, scene.cycles.device = 4, "CPU"
+    render.filepath = str(tmp_path / "frame.png")
+    bpy.ops.render.render(write_still=True)
+    image = bpy.data.images.load(render.filepath)
+    alpha = np.empty(image.size[0] * image.size[1] * 4, dtype=np.float32)
+    image.pixels.foreach_get(alpha)
+    alpha = alpha[3::4].reshape(image.size[1], image.size[0])
+    rows, cols = np.mgrid[0:image.size[1], 0:image.size[0]]
+    from_centre = np.abs(2 * (cols + 0.5 + 1j * (rows + 0.5)) - CENTRE)  # render pixels are 2 image pixels
+    assert plane.data.materials[0].surface_render_method == "DITHERED"  # EEVEE's transparent mode
+    assert alpha[from_centre > RADIUS + 4].max() < 0.02  # see-through outside the disc (beyond the pixel filter)
+    assert alpha[from_centre < RADIUS - 4].min() > 0.98  # opaque inside it
