@@ -54,6 +54,8 @@ def default_cache_path(obj, format: str) -> str:
 
 def writable_target(path: str) -> str:
     """The absolute file ``path`` names, its folder created; a Fault says why it cannot be written."""
+    if path.startswith("//") and not bpy.data.is_saved:
+        raise Fault(f"'{path}' is relative to the .blend, which is not saved yet: save it or give an absolute path")
     target = os.path.abspath(bpy.path.abspath(path))
     if os.path.isdir(target):
         raise Fault(f"the cache path '{path}' is a folder: give a file name")

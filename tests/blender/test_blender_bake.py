@@ -162,7 +162,7 @@ def test_unsaved_file_bakes_to_the_temp_folder(scene):
     assert os.path.isabs(path) and path.startswith(tempfile.gettempdir()) and os.path.isfile(path)
 
 
-@pytest.mark.parametrize("case", ["unbound", "empty range", "unwritable"])
+@pytest.mark.parametrize("case", ["unbound", "empty range", "unwritable", "relative, unsaved"])
 def test_bad_input_cancels_and_changes_nothing(scene, tmp_path, case):
     plane = _animated(scene, with_modifier=False)
     bs.activate(plane)
@@ -175,6 +175,9 @@ def test_bad_input_cancels_and_changes_nothing(scene, tmp_path, case):
     elif case == "empty range":
         arguments.update(frame_start=4, frame_end=2)
         message = "(?i)range 4-2 is empty"
+    elif case == "relative, unsaved":
+        arguments["filepath"] = "//x.pc2"
+        message = "(?i)not saved yet"
     else:
         arguments["filepath"] = str(blocker / "x.pc2")  # a folder that is a file: even root cannot write there
         message = "(?i)cannot create the folder .*a file is in the way"
