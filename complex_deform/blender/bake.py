@@ -31,6 +31,10 @@ from . import evaluate, rest, runtime, scene_io
 from .scene_io import Fault
 
 CACHE_MODIFIER = "Complex Deform Cache"
+# "//" paths are relative to the .blend; newer Blenders ask operators to say they accept them
+# (older ones do not know the option).
+PATH_OPTIONS = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
+                if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties else set())
 KEY_PREFIX = "Complex Deform "
 FORMAT_ITEMS = [
     ("PC2", "PC2 Cache", "Point cache (.pc2) read by a Mesh Cache modifier; also read by 3ds Max, Maya, Houdini"),
@@ -184,7 +188,7 @@ class COMPLEX_DEFORM_OT_bake(bpy.types.Operator):
     frame_start: IntProperty(name="Start", description="First frame to bake (default: the scene's start)")
     frame_end: IntProperty(name="End", description="Last frame to bake (default: the scene's end)")
     filepath: StringProperty(
-        name="File Path", subtype="FILE_PATH",
+        name="File Path", subtype="FILE_PATH", options=PATH_OPTIONS,
         description="Cache file; empty: next to the .blend (//<blend>_<object>.pc2), or the system temp "
         "folder while the .blend is unsaved",
     )

@@ -23,7 +23,7 @@ from bpy.props import BoolProperty, IntProperty, StringProperty
 from mathutils import Matrix
 
 from . import evaluate, rest, scene_io
-from .bake import writable_target
+from .bake import PATH_OPTIONS, writable_target
 from .scene_io import Fault
 
 CAMERA_NAME = "Complex Deform Export Camera"
@@ -169,7 +169,7 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
     bl_options = {"REGISTER", "UNDO"}
 
     filepath: StringProperty(
-        name="File Path", subtype="FILE_PATH",
+        name="File Path", subtype="FILE_PATH", options=PATH_OPTIONS,
         description="PNG to write; empty: next to the .blend (//<blend>_<object>.png), or the system temp "
         "folder while the .blend is unsaved",
     )
