@@ -15,11 +15,11 @@ cage interior.
   Shortley–Weller finite differences.
 * **Why quadratic.**  The hat data have kinks at the vertices, slope jumps
   of about ``2 / l`` for edges of length ``l``, so the solution bends
-  sharply in a layer about one edge deep along the whole boundary.
-  Linear elements needed about four times the unknowns (and the time) of
-  quadratic ones for the same accuracy at n = 272; quadratic elements lose
-  the discrete maximum principle, so values stay in [0, 1] only up to
-  discretisation error.
+  sharply in a layer about one edge deep along the whole boundary.  At
+  n = 272, linear elements with as many unknowns were about three times
+  less accurate (their error falls like spacing**2, not spacing**3).
+  Quadratic elements lose the discrete maximum principle, so values stay
+  in [0, 1] only up to discretisation error.
 * **Mesh size.**  P2 interpolation errs by about ``spacing**3 * |u'''|``.
   Near the boundary ``|u'''|`` is about ``1 / (l rho**2)`` at a distance
   ``rho`` from the nearest vertex, deeper inside about ``l / d**4`` at a
@@ -27,7 +27,8 @@ cage interior.
   target spacing ``s l ((rho / l)**(2/3) + INTERIOR (d / l)**(4/3))``,
   clipped to ``[h / 2**LEVELS, h]`` with ``h`` = the larger bounding-box
   side / ``resolution`` and ``s`` proportional to ``h`` (``SPACING`` at the
-  default resolution).  Doubling ``resolution`` halves every spacing, so
+  default resolution, which makes ``h`` about the median edge length /
+  ``EDGE_CELLS``).  Doubling ``resolution`` halves every spacing, so
   refinement studies mean what they say.
 * **Mesh.**  Interior nodes are the centres of the leaves of a quadtree
   whose cells are split until they are no larger than the target spacing at
@@ -51,10 +52,13 @@ import numpy as np
 
 from .geometry import Cage, as_points, boundary_distance, check_inside, make_cage, winding_numbers
 
-# Cells across the larger bounding-box side for the coarsest spacing h.
-DEFAULT_RESOLUTION = 128
+# The default resolution makes h about the median edge length / EDGE_CELLS,
+# within [MIN_RESOLUTION, MAX_RESOLUTION].
+EDGE_CELLS = 1.4
+MIN_RESOLUTION = 24
+MAX_RESOLUTION = 320
 # The size field's factors at the default resolution (see the module notes).
-SPACING = 0.3
+SPACING = 0.25
 INTERIOR = 0.8
 # Halvings of h towards the vertices: the finest spacing is h / 2**LEVELS.
 LEVELS = 5
@@ -65,23 +69,28 @@ JITTER = 1e-6
 # Right-hand sides solved per block: SuperLU is fastest on narrow blocks,
 # and the nodal solution held at once stays small.
 SOLVE_BLOCK = 16
+# Points this close to the boundary (relative to the cage size) are on it;
+# the tolerance check_inside allows outside it.
+BOUNDARY_TOL = 1e-9
 # Rounds of boundary-segment splitting before giving up on conformity.
 MAX_SPLIT_ROUNDS = 40
 
 
-def harmonic(cage, z, resolution: int = DEFAULT_RESOLUTION) -> np.ndarray:
+def harmonic(cage, z, resolution: int | None = None) -> np.ndarray:
     """Harmonic coordinates ``(m, n)`` float64 of points ``z`` inside ``cage``.
 
     ``resolution`` is the number of cells of the coarsest mesh spacing
     across the cage's larger bounding-box side (the mesh is finer towards
-    the boundary); doubling it halves every spacing and roughly quadruples
-    the work.  Columns follow the caller's vertex order.  Raises
+    the boundary).  The default, :func:`default_resolution`, follows the
+    cage's edge lengths and gives errors of about 1e-3 at most; doubling it
+    halves every spacing, divides the error by about 8 and multiplies the
+    work by about 4.  Columns follow the caller's vertex order.  Raises
     ``ValueError`` for points outside the cage: harmonic coordinates are
     only defined inside.
     """
     cage = make_cage(cage)
     z = as_points(z, "points")
-    resolution = _check_resolution(resolution)
+    resolution = default_resolution(cage) if resolution is None else _check_resolution(resolution)
     check_inside(cage, z, "points")
     elements = _QuadraticElements(_Mesh.build(cage, resolution))
     interpolate = elements.interpolation(z)
@@ -89,6 +98,17 @@ def harmonic(cage, z, resolution: int = DEFAULT_RESOLUTION) -> np.ndarray:
     for columns, nodal in elements.solve_blocks():
         out[:, columns] = interpolate @ nodal
     return cage.to_caller(out)
+
+
+def default_resolution(cage) -> int:
+    """Cells across the larger bounding-box side that make ``h`` about the
+    median edge length / ``EDGE_CELLS``: the boundary layer, not the box,
+    sets the accuracy, so a cage with many short edges needs a finer grid.
+    """
+    cage = make_cage(cage)
+    width = max(np.ptp(cage.vertices.real), np.ptp(cage.vertices.imag))
+    cells = EDGE_CELLS * width / np.median(np.abs(cage.edges))
+    return int(np.clip(np.ceil(cells), MIN_RESOLUTION, MAX_RESOLUTION))
 
 
 def _check_resolution(resolution) -> int:
@@ -111,7 +131,7 @@ class _SizeField:
 
         lengths = np.abs(cage.edges)
         self.h = max(np.ptp(cage.vertices.real), np.ptp(cage.vertices.imag)) / resolution
-        self.factor = SPACING * DEFAULT_RESOLUTION / resolution
+        self.factor = SPACING * default_resolution(cage) / resolution
         # Each vertex's length scale: its shorter edge.
         self.local = np.minimum(lengths, np.roll(lengths, 1))
         self.vertices = cKDTree(_xy(cage.vertices))
@@ -163,13 +183,23 @@ class _Boundary:
         edge = np.concatenate([self.edge, self.edge[segments]])[order]
         return _Boundary(self.cage, edge, np.concatenate([self.t, new_t])[order])
 
-    def hat_values(self) -> np.ndarray:
-        """``(nodes, n)``: the hat function of each cage vertex at the nodes."""
-        values = np.zeros((self.size, self.cage.n))
+    def hat_values(self, at_midpoints: bool = False):
+        """Sparse ``(nodes, n)``: each cage vertex's hat function at the nodes.
+
+        With ``at_midpoints``, at the segments' midpoints instead.
+        """
+        from scipy import sparse
+
+        t = self.t
+        if at_midpoints:
+            following = np.roll(t, -1)
+            t = 0.5 * (t + np.where(np.roll(self.edge, -1) == self.edge, following, 1.0))
         rows = np.arange(self.size)
-        values[rows, self.edge] = 1.0 - self.t
-        values[rows, (self.edge + 1) % self.cage.n] += self.t
-        return values
+        return sparse.csr_matrix(
+            (np.concatenate([1.0 - t, t]),
+             (np.concatenate([rows, rows]), np.concatenate([self.edge, (self.edge + 1) % self.cage.n]))),
+            shape=(self.size, self.cage.n),
+        )
 
 
 def _interior_nodes(cage: Cage, size: _SizeField) -> np.ndarray:
@@ -257,17 +287,38 @@ class _Mesh:
         return cls(cage, boundary, nodes, triangulation, inside, sides)
 
     def locate(self, z: np.ndarray):
-        """Inside triangle of each point (-1 if none) and its barycentric coordinates."""
+        """Inside triangle of each point and its barycentric coordinates.
+
+        Points on the boundary (within ``BOUNDARY_TOL``) get -1: the caller
+        gives them the boundary data.  ``find_simplex`` is slow for them
+        (it falls back on a search through every triangle) and needs them
+        no more than they need it.
+        """
+        triangle = np.full(z.size, -1)
+        rest = np.flatnonzero(~self._near_boundary(z))
         # find_simplex walks from the previous point's triangle: visiting the
         # points in a spatially coherent order keeps the walks short.
-        order = _serpentine_order(z, np.sqrt(self.triangles.shape[0]))
-        simplex = np.empty(z.size, dtype=np.int64)
-        simplex[order] = self.triangulation.find_simplex(_xy(z[order]))
-        triangle = np.where(simplex >= 0, self.index[simplex], -1)
+        order = rest[_serpentine_order(z[rest], np.sqrt(self.triangles.shape[0]))]
+        simplex = self.triangulation.find_simplex(_xy(z[order]))
+        triangle[order] = np.where(simplex >= 0, self.index[simplex], -1)
         found = triangle >= 0
         weights = np.zeros((z.size, 3))
         weights[found] = _barycentric(self.nodes[self.triangles[triangle[found]]], z[found])
         return triangle, weights
+
+
+    def _near_boundary(self, z: np.ndarray) -> np.ndarray:
+        """True for points within ``BOUNDARY_TOL`` of a segment next to their nearest boundary node."""
+        from scipy.spatial import cKDTree
+
+        ends = self.boundary.points
+        _, k = cKDTree(_xy(ends)).query(_xy(z))
+        close = np.zeros(z.size, bool)
+        for start in (k - 1, k):
+            a, b = ends[start], ends[(start + 1) % ends.size]
+            along = np.clip((np.conj(b - a) * (z - a)).real / np.abs(b - a) ** 2, 0.0, 1.0)
+            close |= np.abs(z - (a + along * (b - a))) <= BOUNDARY_TOL * self.cage.scale
+        return close
 
 
 class _QuadraticElements:
@@ -279,6 +330,8 @@ class _QuadraticElements:
     """
 
     def __init__(self, mesh: _Mesh):
+        from scipy import sparse
+
         self.mesh = mesh
         triangles, n_nodes = mesh.triangles, mesh.nodes.size
         a, b = np.roll(triangles, -1, axis=1), np.roll(triangles, -2, axis=1)
@@ -290,11 +343,11 @@ class _QuadraticElements:
         segment_dof = np.full(mesh.boundary.size, -1)
         on_boundary = mesh.sides >= 0
         segment_dof[mesh.sides[on_boundary]] = self.dofs[:, 3:][on_boundary]
-        nodes = mesh.boundary.hat_values()
         meshed = segment_dof >= 0  # every segment, unless its triangle was flat
         self.fixed = np.concatenate([np.arange(mesh.boundary.size), segment_dof[meshed]])
-        midpoints = 0.5 * (nodes + np.roll(nodes, -1, axis=0))
-        self.fixed_values = np.concatenate([nodes, midpoints[meshed]])
+        self.fixed_values = sparse.vstack([
+            mesh.boundary.hat_values(), mesh.boundary.hat_values(at_midpoints=True)[meshed]
+        ]).tocsc()
         free = np.ones(self.size, bool)
         free[self.fixed] = False
         self.free = np.flatnonzero(free)
@@ -337,7 +390,7 @@ class _QuadraticElements:
         n = self.mesh.cage.n
         for start in range(0, n, SOLVE_BLOCK):
             columns = slice(start, min(start + SOLVE_BLOCK, n))
-            data = self.fixed_values[:, columns]
+            data = self.fixed_values[:, columns].toarray()
             values = np.empty((self.size, data.shape[1]))
             values[self.fixed] = data
             if factor is not None:
@@ -356,7 +409,7 @@ class _QuadraticElements:
         triangle, lam = self.mesh.locate(z)
         rows = np.flatnonzero(triangle >= 0)
         stray = np.flatnonzero(triangle < 0)
-        stray_dofs, stray_weights = self._on_boundary(z[stray])
+        stray_dofs, stray_weights = self._boundary_rows(z[stray])
         return sparse.csr_matrix(
             (np.concatenate([_basis_values(lam[rows]).ravel(), stray_weights.ravel()]),
              (np.concatenate([np.repeat(rows, 6), np.repeat(stray, 2)]),
@@ -364,7 +417,7 @@ class _QuadraticElements:
             shape=(z.size, self.size),
         )
 
-    def _on_boundary(self, z: np.ndarray):
+    def _boundary_rows(self, z: np.ndarray):
         """Vertex nodes and weights of linear interpolation along the nearest cage edge."""
         cage = self.mesh.cage
         vertex_node = np.flatnonzero(self.mesh.boundary.t == 0)

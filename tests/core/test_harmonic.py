@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from complex_deform.core.harmonic import DEFAULT_RESOLUTION, harmonic
+from complex_deform.core.harmonic import default_resolution, harmonic
 from polygons import blob, interior_points, u_shape
 
 RNG = np.random.default_rng(2007)
@@ -39,7 +39,7 @@ def test_the_unit_square_gives_the_bilinear_coordinates():
 @pytest.mark.parametrize("cage", [U_SHAPE, blob(40)], ids=["u_shape", "blob40"])
 def test_partition_of_unity_linear_precision_and_range(cage):
     z = interior_points(RNG, cage, 2000)
-    W = harmonic(cage, z, resolution=48)
+    W = harmonic(cage, z)
     assert W.shape == (2000, cage.size) and W.dtype == np.float64
     assert np.abs(W.sum(axis=1) - 1).max() < 1e-12
     assert np.abs(W @ cage - z).max() < 1e-12 * np.abs(cage).max()
@@ -57,7 +57,7 @@ def test_interpolates_at_the_vertices_and_linearly_along_the_edges():
     expected[:n] = np.eye(n)
     expected[n + np.arange(100), edge] = 1 - t
     expected[n + np.arange(100), following] += t
-    assert np.abs(harmonic(cage, z, resolution=48) - expected).max() < 1e-12
+    assert np.abs(harmonic(cage, z) - expected).max() < 1e-12
 
 
 def test_doubling_the_resolution_changes_the_default_by_less_than_1e_3():
@@ -65,7 +65,7 @@ def test_doubling_the_resolution_changes_the_default_by_less_than_1e_3():
     around_corner = 1.3 + 0.5j + 0.01 * np.exp(1j * np.linspace(np.pi / 2 + 0.1, 2 * np.pi - 0.1, 20))
     z = np.concatenate([interior_points(RNG, U_SHAPE, 1500), around_corner])
     default = harmonic(U_SHAPE, z)
-    finer = harmonic(U_SHAPE, z, resolution=2 * DEFAULT_RESOLUTION)
+    finer = harmonic(U_SHAPE, z, resolution=2 * default_resolution(U_SHAPE))
     assert np.abs(default - finer).max() < 1e-3
 
 
@@ -86,8 +86,8 @@ def test_symmetric_polygon_gives_equal_coordinates_at_its_centre():
 
 def test_clockwise_cage_gives_the_same_columns_in_the_callers_order():
     z = interior_points(RNG, U_SHAPE, 200)
-    ccw = harmonic(U_SHAPE, z, resolution=32)
-    assert np.abs(harmonic(U_SHAPE[::-1], z, resolution=32) - ccw[:, ::-1]).max() < 1e-12
+    ccw = harmonic(U_SHAPE, z)
+    assert np.abs(harmonic(U_SHAPE[::-1], z) - ccw[:, ::-1]).max() < 1e-12
 
 
 def test_points_a_rounding_error_outside_the_boundary_get_its_values():
@@ -106,3 +106,8 @@ def test_points_outside_are_refused_with_how_many_and_where():
 def test_bad_resolution_is_refused(resolution):
     with pytest.raises(ValueError, match="resolution must be"):
         harmonic(SQUARE, [0.5 + 0.5j], resolution=resolution)
+
+
+def test_the_default_resolution_follows_the_edge_lengths():
+    assert default_resolution(SQUARE) == 24  # the floor: one edge spans the box
+    assert default_resolution(blob(80)) < default_resolution(blob(272)) <= 320
