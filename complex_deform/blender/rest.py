@@ -69,6 +69,10 @@ def _flat_xy(values: np.ndarray) -> np.ndarray:
 
 def store(settings, data: Rest) -> str:
     """Write ``data`` to ``settings`` under a new bind id, which is returned."""
+    # Assigning an array over an existing ID-property array writes into the
+    # old buffer at its old length (a stale tail, or an overflow when longer):
+    # drop the old rest first.
+    clear(settings)
     new_id = uuid.uuid4().hex
     settings["cd_positions"] = np.ascontiguousarray(data.positions, np.float32).ravel()
     settings["cd_keys"] = {name: np.ascontiguousarray(co, np.float32).ravel() for name, co in data.keys.items()}
