@@ -30,7 +30,8 @@ import numpy as np
 from .geometry import COINCIDENT_TOL, as_points, check_distinct, polygon_scale
 
 KINDS = ("similarity", "affine")
-# A point this close to a control point (relative to their spread) is on it.
+# A point this close to a control point (relative to the extent of the
+# control points and the points) is on it.
 SNAP_TOL = 1e-12
 # Rows per chunk: keeps each complex128 temporary near 16 MB.
 CHUNK_ENTRIES = 1 << 20
@@ -46,9 +47,9 @@ def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0) -> np.n
     if kind not in KINDS:
         hint = "; rigid MLS is not linear in the targets: use RigidMLS" if kind == "rigid" else ""
         raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}{hint}")
-    controls = _check_controls(control_points)
-    alpha = _check_alpha(alpha)
     z = as_points(z, "points")
+    controls, scale = _check_controls(control_points, z)
+    alpha = _check_alpha(alpha)
     dtype = np.complex128 if kind == "similarity" else np.float64
     if controls.size == 1:
         return np.ones((z.size, 1), dtype=dtype)
@@ -56,7 +57,6 @@ def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0) -> np.n
         _check_not_collinear(controls)
     coefficients = _similarity_chunk if kind == "similarity" else _affine_chunk
     out = np.empty((z.size, controls.size), dtype=dtype)
-    scale = polygon_scale(controls)
     for rows in _row_chunks(z.size, controls.size):
         fit = _Fit(controls, z[rows], alpha, scale)
         out[rows] = fit.interpolate(coefficients(fit))
@@ -80,15 +80,14 @@ class RigidMLS:
         if dtype not in (np.complex64, np.complex128):
             raise ValueError(f"dtype must be complex64 or complex128, got {dtype}")
         real_dtype = np.float32 if dtype == np.complex64 else np.float64
-        self.control_points = _check_controls(control_points)
-        alpha = _check_alpha(alpha)
         z = as_points(z, "points")
+        self.control_points, scale = _check_controls(control_points, z)
+        alpha = _check_alpha(alpha)
         p = self.control_points.size
         self.dtype = dtype
         self._rotation = np.empty((z.size, p), dtype=dtype)
         self._centroid = np.empty((z.size, p), dtype=real_dtype)
         self._offset = np.empty(z.size, dtype=dtype)
-        scale = polygon_scale(self.control_points)
         for rows in _row_chunks(z.size, p):
             fit = _Fit(self.control_points, z[rows], alpha, scale)
             rotation = fit.weights * np.conj(fit.centred) * fit.offset[:, None]
@@ -183,12 +182,19 @@ def _affine_chunk(fit: _Fit) -> np.ndarray:
         return w * (gx[:, None] * x + gy[:, None] * y + 1.0 / fit.total[:, None])
 
 
-def _check_controls(control_points) -> np.ndarray:
+def _check_controls(control_points, z: np.ndarray):
+    """The control points, checked, and the length tolerances are relative to.
+
+    The length is the extent of the control points and the points together,
+    as in ``bind``, so that two control points cannot pass for distinct just
+    because they are the only two.
+    """
     controls = as_points(control_points, "control_points")
     if controls.size == 0:
         raise ValueError("control_points: MLS needs at least one control point")
-    check_distinct(controls, polygon_scale(controls), "control_points")
-    return controls
+    scale = polygon_scale(np.concatenate([controls, z]))
+    check_distinct(controls, scale, "control_points")
+    return controls, scale
 
 
 def _check_alpha(alpha) -> float:

@@ -154,6 +154,7 @@ def test_rigid_stores_what_a_frame_needs():
     "call, message",
     [
         (lambda: mls(np.array([0, 1, 1e-12]), POINTS), "coincide"),
+        (lambda: mls(np.array([0.5, 0.5 + 1e-12]), POINTS), "coincide"),
         (lambda: mls([], POINTS), "at least one control point"),
         (lambda: mls(CONTROLS, POINTS, kind="rigid"), "RigidMLS"),
         (lambda: mls(CONTROLS, POINTS, kind="projective"), "kind must be one of"),
