@@ -14,16 +14,18 @@ from complex_deform import core
 
 def grid(name="Plane", size=2.0, subdivisions=20, location=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1)):
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=subdivisions, y_subdivisions=subdivisions, size=size,
-                                    location=location, rotation=rotation, scale=scale)
+                                    location=location, rotation=rotation)
     obj = bpy.context.object
     obj.name = name
+    obj.scale = scale  # the operator's own scale argument is ignored
     return obj
 
 
 def bezier_circle(name="Cage", radius=2.0, location=(0, 0, 0), rotation=(0, 0, 0), scale=(1, 1, 1)):
-    bpy.ops.curve.primitive_bezier_circle_add(radius=radius, location=location, rotation=rotation, scale=scale)
+    bpy.ops.curve.primitive_bezier_circle_add(radius=radius, location=location, rotation=rotation)
     obj = bpy.context.object
     obj.name = name
+    obj.scale = scale
     return obj
 
 

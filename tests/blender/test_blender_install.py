@@ -4,8 +4,9 @@ import subprocess
 import sys
 import zipfile
 
-import addon_utils
-import bpy
+import bpy  # first: it puts Blender's script modules (addon_utils) on sys.path
+
+import addon_utils  # noqa: E402
 
 from conftest import ROOT
 

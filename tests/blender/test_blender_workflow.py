@@ -286,8 +286,6 @@ def test_deleted_control_is_reported_with_rebind(scene, disc_png, capfd):
     assert "Traceback" not in "".join(capfd.readouterr())
 
 
-@pytest.mark.xfail(strict=True, reason="rest.store assigns NumPy arrays over existing ID-property arrays; "
-                   "bpy 5.0.1 then keeps the old length (stale tail when shorter, heap overflow when longer)")
 def test_rebind_after_deleting_a_control(scene, disc_png):
     plane, empties, _ref = p2p_plane(scene, disc_png)
     bpy.data.objects.remove(empties[3])
@@ -321,3 +319,21 @@ def test_transparency_renders_in_cycles(scene, disc_png, tmp_path):
     assert plane.data.materials[0].surface_render_method == "DITHERED"  # EEVEE's transparent mode
     assert alpha[from_centre > RADIUS + 4].max() < 0.02  # see-through outside the disc (beyond the pixel filter)
     assert alpha[from_centre < RADIUS - 4].min() > 0.98  # opaque inside it
+
+
+def test_rebind_after_adding_a_control(scene, disc_png):
+    """A longer rest array than the stored one (the case that overflowed the old buffer)."""
+    plane, empties, _ref = p2p_plane(scene, disc_png)
+    disc_centre = (CENTRE - complex(WIDTH, HEIGHT) / 2) * SCALE
+    scene.cursor.location = plane.matrix_world @ Vector((disc_centre.real + 0.1, disc_centre.imag + 0.1, 0.0))
+    bpy.context.view_layer.objects.active = plane
+    assert bpy.ops.complex_deform.add_control() == {"FINISHED"}
+    assert bpy.ops.complex_deform.rebind() == {"FINISHED"}
+    assert plane.complex_deform.control_count == 5
+    empties = sorted(plane.complex_deform.controls.objects, key=lambda e: e.name)
+    ref = bs.Reference(plane, plane.complex_deform.cage, "p2p", cage=plane.complex_deform.cage, controls=empties)
+    empties[4].location.x += 0.05
+    bpy.context.view_layer.update()
+    assert plane.complex_deform.last_error == ""
+    got = bs.positions(plane)
+    assert np.abs(got - ref.expected([e.matrix_world.translation for e in empties])).max() < 1e-4
