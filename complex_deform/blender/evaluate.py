@@ -246,6 +246,21 @@ def update(obj, depsgraph) -> bool:
     return written
 
 
+def refresh(obj, context, force: bool = False) -> bool:
+    """Re-deform a bound ``obj`` now, after one of its settings changed.
+
+    A setting on the group is an ID property: changing it does not tag the
+    depsgraph, so no handler would run until the next frame change.
+    ``force`` rewrites even when the inputs look unchanged.
+    """
+    settings = obj.complex_deform
+    if obj.type != "MESH" or not rest.is_bound(settings):
+        return False
+    if force:
+        runtime.entry(obj.name, rest.bind_id(settings)).signature = None
+    return update(obj, context.evaluated_depsgraph_get())
+
+
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
     key = settings_key(live)

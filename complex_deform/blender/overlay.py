@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.binding import DERIVATIVE_METHODS
-from . import rest, runtime
+from . import runtime
 
 COLOR_ATTRIBUTE = "complex_deform_distortion"
 SCALE_ATTRIBUTE = "complex_deform_scale"
@@ -139,8 +139,6 @@ def toggled(settings, context) -> None:
     if not settings.show_distortion:
         remove(obj.data)
         return
-    if rest.is_bound(settings):
-        from . import evaluate  # evaluate imports this module
+    from . import evaluate  # evaluate imports this module
 
-        runtime.entry(obj.name, rest.bind_id(settings)).signature = None  # force the next write
-        evaluate.update(obj, context.evaluated_depsgraph_get())
+    evaluate.refresh(obj, context, force=True)

@@ -37,6 +37,12 @@ def _is_curve(_self, obj):
     return obj.type == "CURVE"
 
 
+def _refresh(settings, context):
+    from . import evaluate  # evaluate imports this module
+
+    evaluate.refresh(settings.id_data, context)
+
+
 def _matrix_size(self):
     return runtime.matrix_description(self.id_data.name, rest.counts(self))
 
@@ -50,24 +56,24 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         name="Controls", type=bpy.types.Collection,
         description="Collection of empties that drive the control-point methods (ordered by name)",
     )
-    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="CAUCHY_GREEN")
+    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="CAUCHY_GREEN", update=_refresh)
     smoothness: FloatProperty(
         name="Smoothness", default=DEFAULT_SMOOTHNESS, min=0.0, soft_max=0.001, precision=6, step=0.001,
         description="Point to Point: trade-off between meeting the empties and keeping the map smooth "
         "(scale-free; higher is smoother)",
-        options={"ANIMATABLE"},
+        options={"ANIMATABLE"}, update=_refresh,
     )
     exact_pins: BoolProperty(
-        name="Exact Pins", default=False,
+        name="Exact Pins", default=False, update=_refresh,
         description="Point to Point: make the mesh pass exactly through every empty",
     )
     use_control_rotation: BoolProperty(
-        name="Use Empty Rotation", default=False,
+        name="Use Empty Rotation", default=False, update=_refresh,
         description="Point to Point: each empty's rotation and scale about the plane's normal "
         "also turn and scale the mesh around it",
     )
     enabled: BoolProperty(
-        name="Enabled", default=True, options={"ANIMATABLE"},
+        name="Enabled", default=True, options={"ANIMATABLE"}, update=_refresh,
         description="Deform the mesh; when off the rest shape is shown",
     )
     show_distortion: BoolProperty(

@@ -115,3 +115,31 @@ def test_several_objects_on_one_cage(scene):
     for obj, ref in zip((left, right), refs):
         assert np.abs(bs.positions(obj) - ref.expected(targets)).max() < TOL
         assert obj.complex_deform.last_error == ""
+
+
+def _bound_p2p_after_a_drag(scene):
+    plane = bs.grid()
+    cage = bs.bezier_circle(radius=2.0)
+    collection, empties = bs.empties([(-0.6, 0, 0), (0.6, 0, 0), (0, 0.6, 0), (0, -0.6, 0)])
+    rest = _float32_positions(plane.data)
+    assert bs.bind(plane, cage=cage, controls=collection, method="P2P") == {"FINISHED"}
+    empties[1].location.x += 0.3
+    bpy.context.view_layer.update()
+    assert np.abs(_float32_positions(plane.data) - rest).max() > 0.1
+    return plane, rest
+
+
+def test_settings_changed_from_python_apply_at_once(scene):
+    """enabled, method and smoothness are ID properties: their update callbacks re-deform."""
+    plane, rest = _bound_p2p_after_a_drag(scene)
+    deformed = _float32_positions(plane.data)
+    settings = plane.complex_deform
+    settings.enabled = False
+    assert np.array_equal(_float32_positions(plane.data), rest)
+    settings.enabled = True
+    assert np.array_equal(_float32_positions(plane.data), deformed)
+    settings.smoothness = 0.5  # a much stiffer map lands elsewhere
+    stiff = _float32_positions(plane.data)
+    assert np.abs(stiff - deformed).max() > 1e-3
+    settings.method = "MLS_SIMILARITY"
+    assert np.abs(_float32_positions(plane.data) - stiff).max() > 1e-3
