@@ -164,6 +164,7 @@ def unbind(obj) -> str:
             warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
                        "its rest positions could not be restored")
     rest.clear(settings)
+    overlay.remove(obj.data)  # an unbound mesh has no map to show
     runtime.forget(obj.name)
     runtime.set_status(obj.name, "")
     return warning

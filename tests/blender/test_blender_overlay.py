@@ -173,6 +173,9 @@ def test_toggle_and_disable(scene):
     assert "complex_deform_scale" not in plane.data.attributes
     plane.complex_deform.show_distortion = True  # drawn at once, without waiting for a change
     assert not np.allclose(_scale(plane), 1)
+    bs.activate(plane)
+    assert bpy.ops.complex_deform.unbind() == {"FINISHED"}
+    assert "complex_deform_distortion" not in plane.data.attributes
 
 
 @pytest.mark.parametrize("method", ["P2P"])
