@@ -32,9 +32,9 @@ def _temporary_folder(prefix: str) -> str:
     return folder
 
 
-def use_private_user_folder() -> Path:
-    """Point Blender at a fresh user folder unless one is set or bpy is already loaded."""
-    if "BLENDER_USER_RESOURCES" not in os.environ:
+def use_private_user_folder(force: bool = False) -> Path:
+    """Point Blender at a fresh user folder unless one is set (``force``: always) or bpy is loaded."""
+    if force or "BLENDER_USER_RESOURCES" not in os.environ:
         if "bpy" in sys.modules:
             raise RuntimeError("bpy was imported before a private Blender user folder was chosen")
         os.environ["BLENDER_USER_RESOURCES"] = _temporary_folder("complex_deform_user_")

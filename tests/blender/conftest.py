@@ -5,20 +5,19 @@ is set when this file is imported (pytest imports it before the test modules
 of this folder); ``tests/core`` never sees bpy.
 """
 
-import importlib
-import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-USER_RESOURCES = Path(tempfile.mkdtemp(prefix="complex_deform_user_"))
-os.environ["BLENDER_USER_RESOURCES"] = str(USER_RESOURCES)
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # blender_scene helpers
-sys.path.insert(0, str(ROOT))  # the source-tree core, used as the independent reference
+sys.path.insert(0, str(ROOT))  # the source-tree core (the independent reference) and tools/
+
+from tools import blender_env  # noqa: E402
+
+USER_RESOURCES = blender_env.use_private_user_folder(force=True)  # removed at exit
 
 
 def build_zip(out: Path) -> Path:
@@ -37,13 +36,7 @@ def extension_zip(tmp_path_factory):
 @pytest.fixture(scope="session")
 def ext(extension_zip):
     """The installed, enabled extension module ``bl_ext.user_default.complex_deform``."""
-    import bpy
-
-    result = bpy.ops.extensions.package_install_files(
-        filepath=str(extension_zip), repo="user_default", enable_on_install=True
-    )
-    assert result == {"FINISHED"}
-    module = importlib.import_module("bl_ext.user_default.complex_deform")
+    module = blender_env.install_extension(extension_zip)
     assert Path(module.__file__).is_relative_to(USER_RESOURCES)
     return module
 
