@@ -10,9 +10,5 @@ GAP = 3.0  # x distance between the two copies
 
 def build() -> list[common.Copy]:
     shape = shapes.candle()
-    pose = lambda t: shapes.candle_bend(shape, t)  # noqa: E731
-    copies = [common.add_copy(f"Candle {label}", "candle", shape, method, pose, LAST_FRAME, keys=9, offset=x)
-              for label, method, x in (("CG", "CAUCHY_GREEN", 0.0), ("Szego", "SZEGO", GAP))]
-    for copy, text in zip(copies, ("Cauchy–Green", "Szegő")):
-        common.label(text, copy.plane.location.x + sum(shape.extent[:2]) / 2, -0.35)
-    return copies
+    return common.side_by_side("Candle", "candle", shape, lambda t: shapes.candle_bend(shape, t), LAST_FRAME,
+                               [("CG", "CAUCHY_GREEN", "Cauchy–Green"), ("Szego", "SZEGO", "Szegő")], GAP)

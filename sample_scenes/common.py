@@ -194,6 +194,19 @@ def add_copy(name: str, texture: str, shape: Shape, method: str, pose, last_fram
 
 # --- camera, render and save ---------------------------------------------------------
 
+def side_by_side(name: str, texture: str, shape: Shape, pose, last_frame: int,
+                 methods: list[tuple[str, str, str]], gap: float = 3.0) -> list[Copy]:
+    """The same shape and keyframes bound with each method, ``gap`` apart, captioned.
+
+    ``methods``: ``(object suffix, METHOD, caption)`` for each copy, left to right.
+    """
+    copies = [add_copy(f"{name} {suffix}", texture, shape, method, pose, last_frame, keys=9, offset=k * gap)
+              for k, (suffix, method, _) in enumerate(methods)]
+    for copy, (_, _, caption) in zip(copies, methods):
+        label(caption, copy.plane.location.x + sum(shape.extent[:2]) / 2, -0.35)
+    return copies
+
+
 def label(text: str, x: float, y: float, size: float = 0.22) -> bpy.types.Object:
     """A rendered caption centred at (x, y), so comparison renders say which side is which."""
     curve = bpy.data.curves.new(f"Label {text}", "FONT")

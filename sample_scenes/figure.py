@@ -11,9 +11,5 @@ GAP = 3.0
 
 def build() -> list[common.Copy]:
     shape = shapes.figure()
-    pose = lambda t: shapes.figure_kick(shape, t)  # noqa: E731
-    copies = [common.add_copy(f"Figure {label}", "figure", shape, method, pose, LAST_FRAME, keys=9, offset=x)
-              for label, method, x in (("P2P", "P2P", 0.0), ("MLS", "MLS_SIMILARITY", GAP))]
-    for copy, text in zip(copies, ("P2P", "MLS similarity")):
-        common.label(text, copy.plane.location.x + sum(shape.extent[:2]) / 2, -0.35)
-    return copies
+    return common.side_by_side("Figure", "figure", shape, lambda t: shapes.figure_kick(shape, t), LAST_FRAME,
+                               [("P2P", "P2P", "P2P"), ("MLS", "MLS_SIMILARITY", "MLS similarity")], GAP)

@@ -201,7 +201,7 @@ class COMPLEX_DEFORM_OT_bake(bpy.types.Operator):
         try:
             return self._bake(context)
         except (Fault, OSError, ValueError) as problem:
-            self.report({"ERROR"}, f"Cannot bake: {evaluate._sentence(problem)}")
+            self.report({"ERROR"}, f"Cannot bake: {evaluate.artist_message(problem)}")
             return {"CANCELLED"}
 
     def _bake(self, context):

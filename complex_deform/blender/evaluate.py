@@ -237,7 +237,7 @@ def update(obj, depsgraph) -> bool:
         written = _update(obj, depsgraph)
         changed = runtime.set_status(name, "")
     except (Fault, ValueError) as problem:
-        written, changed = False, runtime.set_status(name, _sentence(problem))
+        written, changed = False, runtime.set_status(name, artist_message(problem))
         runtime.entry(name, rest.bind_id(obj.complex_deform)).signature = None
     except Exception as problem:  # noqa: BLE001 - a handler must never raise per frame
         written, changed = False, runtime.set_status(name, f"internal error ({type(problem).__name__}: {problem}); "
@@ -311,7 +311,7 @@ _CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empti
                ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
 
 
-def _sentence(problem: Exception) -> str:
+def artist_message(problem: Exception) -> str:
     text = str(problem).strip() or type(problem).__name__
     for core_name, scene_name in _CORE_NAMES:
         if text.lower().startswith(core_name):

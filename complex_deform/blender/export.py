@@ -186,7 +186,7 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
         try:
             return self._export(context)
         except (Fault, OSError) as problem:
-            self.report({"ERROR"}, f"Cannot export: {evaluate._sentence(problem)}")
+            self.report({"ERROR"}, f"Cannot export: {evaluate.artist_message(problem)}")
             return {"CANCELLED"}
 
     def _export(self, context):

@@ -30,7 +30,7 @@ class _BindBase:
         try:
             data = evaluate.bind(obj, context.evaluated_depsgraph_get())
         except (Fault, ValueError) as problem:
-            self.report({"ERROR"}, f"Cannot bind: {evaluate._sentence(problem)}")
+            self.report({"ERROR"}, f"Cannot bind: {evaluate.artist_message(problem)}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()

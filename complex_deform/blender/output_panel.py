@@ -3,20 +3,13 @@
 import bpy
 
 from .bake import CACHE_MODIFIER, FORMAT_ITEMS
+from .panels import MeshObjectPanel
 
 
-class OBJECT_PT_complex_deform_output(bpy.types.Panel):
+class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
     bl_label = "Bake, Export, Distortion"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
-    bl_context = "object"
     bl_parent_id = "OBJECT_PT_complex_deform"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.object
-        return obj is not None and obj.type == "MESH"
 
     def draw(self, context):
         layout = self.layout

@@ -5,8 +5,9 @@ import bpy
 from .properties import CAGE_METHODS, CONTROL_METHODS
 
 
-class OBJECT_PT_complex_deform(bpy.types.Panel):
-    bl_label = "Complex Deform"
+class MeshObjectPanel:
+    """Where every Complex Deform panel lives: Object properties of a mesh."""
+
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
     bl_context = "object"
@@ -15,6 +16,10 @@ class OBJECT_PT_complex_deform(bpy.types.Panel):
     def poll(cls, context):
         obj = context.object
         return obj is not None and obj.type == "MESH"
+
+
+class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
+    bl_label = "Complex Deform"
 
     def draw(self, context):
         layout = self.layout

@@ -17,7 +17,8 @@ from mathutils import Vector
 
 from ..core import outline
 from . import image_plane, rest, scene_io
-from .evaluate import _sentence
+from .panels import MeshObjectPanel
+from .evaluate import artist_message
 
 
 def _mesh_or_report(operator, context, doing: str):
@@ -91,7 +92,7 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
         except (image_plane.ImageProblem, ValueError) as problem:
             if loaded and image.users == 0:
                 bpy.data.images.remove(image)  # leave the file as it was
-            self.report({"ERROR"}, f"Cannot make an image plane from '{image.name}': {_sentence(problem)}")
+            self.report({"ERROR"}, f"Cannot make an image plane from '{image.name}': {artist_message(problem)}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()
@@ -153,7 +154,7 @@ class COMPLEX_DEFORM_OT_add_cage(bpy.types.Operator):
         try:
             polygon, margin = outline.enclosing_cage(loops, xy, self.point_count, self.margin)
         except ValueError as problem:
-            self.report({"ERROR"}, f"Cannot add a cage around '{obj.name}': {_sentence(problem)}")
+            self.report({"ERROR"}, f"Cannot add a cage around '{obj.name}': {artist_message(problem)}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()
@@ -259,11 +260,8 @@ def _control_empty(plane_name: str, collection, location, size: float):
 
 # --- UI -----------------------------------------------------------------------
 
-class OBJECT_PT_complex_deform_setup(bpy.types.Panel):
+class OBJECT_PT_complex_deform_setup(MeshObjectPanel, bpy.types.Panel):
     bl_label = "Set Up"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
-    bl_context = "object"
     bl_parent_id = "OBJECT_PT_complex_deform"
 
     def draw(self, context):

@@ -82,7 +82,8 @@ def harmonic(cage, z, resolution: int | None = None) -> np.ndarray:
     ``resolution`` is the number of cells of the coarsest mesh spacing
     across the cage's larger bounding-box side (the mesh is finer towards
     the boundary).  The default, :func:`default_resolution`, follows the
-    cage's edge lengths and gives errors of about 1e-3 at most; doubling it
+    cage's edge lengths and gives errors of about 1e-3 (more next to sharp
+    reflex corners, where the solution is singular); doubling it
     halves every spacing, divides the error by about 8 and multiplies the
     work by about 4.  Columns follow the caller's vertex order.  Raises
     ``ValueError`` for points outside the cage: harmonic coordinates are
@@ -94,10 +95,12 @@ def harmonic(cage, z, resolution: int | None = None) -> np.ndarray:
     check_inside(cage, z, "points")
     elements = _QuadraticElements(_Mesh.build(cage, resolution))
     interpolate = elements.interpolation(z)
+    # Written straight into the caller's column order: no (m, n) copy at the end.
+    caller_column = cage.from_caller(np.arange(cage.n))
     out = np.empty((z.size, cage.n), dtype=np.float64)
     for columns, nodal in elements.solve_blocks():
-        out[:, columns] = interpolate @ nodal
-    return cage.to_caller(out)
+        out[:, caller_column[columns]] = interpolate @ nodal
+    return out
 
 
 def default_resolution(cage) -> int:

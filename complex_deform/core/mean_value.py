@@ -42,8 +42,9 @@ def mean_value(cage, z) -> np.ndarray:
     cage = make_cage(cage)
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=np.float64)
-    map_chunks(cage, z, lambda points, _: _coordinates_chunk(cage, points), out)
-    return cage.to_caller(out)
+    # Reordered chunk by chunk: no (m, n) copy at the end.
+    map_chunks(cage, z, lambda points, _: cage.to_caller(_coordinates_chunk(cage, points)), out)
+    return out
 
 
 def _half_angle_tangents(s: np.ndarray, r: np.ndarray):
