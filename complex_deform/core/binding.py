@@ -164,7 +164,8 @@ def bind(
     ``control_points``.  Extra ``params`` go to the method: ``smoothness``,
     ``samples_per_edge``, ``exact`` and ``derivative_targets`` for P2P,
     ``samples_per_edge`` for Szegő, ``alpha`` for MLS, ``resolution`` for
-    harmonic.  Points outside the cage are refused unless ``allow_outside``.
+    harmonic.  Points outside the cage are refused unless ``allow_outside``
+    (harmonic coordinates, defined only inside, refuse them always).
 
     ``derivative=True`` (conformal cage-based methods: Cauchy–Green, Szegő,
     P2P) binds the map's complex derivative instead: ``deform(targets)``
@@ -178,8 +179,8 @@ def bind(
     z = as_points(points, "points")
     needs_cage = method in CAGE_METHODS or method == "p2p"
     cage = make_cage(cage) if (needs_cage or cage is not None) else None
-    if method in ("mean_value", "harmonic") and not allow_outside:
-        check_inside(cage, z, "points")  # the Cauchy–Green methods check on the way
+    if method == "mean_value" and not allow_outside:
+        check_inside(cage, z, "points")  # Cauchy–Green methods check on the way, harmonic itself
     controls = None
     if method in CONTROL_METHODS:
         controls = as_points([] if control_points is None else control_points, "control_points")
@@ -276,7 +277,9 @@ def _bind_mls(kind):
             return CallableDeformer("mls_rigid", np.zeros((z.size, 0), complex_dtype), controls, engine=engine)
         weights = mls(controls, z, kind=kind, **params)
         dtype = real_dtype if kind == "affine" else complex_dtype
-        return Deformer(f"mls_{kind}", weights.astype(dtype), controls)
+        # One control: its coordinate is the constant 1; the rest offset makes it a translation.
+        offset = (z - controls[0]).astype(complex_dtype) if controls.size == 1 else None
+        return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset)
 
     return build
 
@@ -288,7 +291,9 @@ def _bind_real(name):
         from .harmonic import harmonic
         from .mean_value import mean_value
 
-        _check_memory(z.size, cage.n, real_dtype.itemsize, memory_limit, name)
+        # The baselines compute in float64; a float32 store is a second copy.
+        itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
+        _check_memory(z.size, cage.n, itemsize, memory_limit, name)
         if name == "mean_value":
             _no_params(name, params)
             weights = mean_value(cage, z)
@@ -296,7 +301,7 @@ def _bind_real(name):
             _no_params(name, params, ("resolution",))
             weights = harmonic(cage, z, **params)
         # The baselines return caller order already (they take the Cage).
-        return Deformer(name, weights.astype(real_dtype), cage.to_caller(cage.vertices))
+        return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices))
 
     return build
 

@@ -78,3 +78,15 @@ def test_derivative_of_a_lone_control_translation_is_one_and_baselines_refuse():
     assert np.abs(slope.deform([2 + 1j]) - 1).max() < 1e-6
     with pytest.raises(ValueError, match="holomorphic"):
         bind("mean_value", CAGE, POINTS, derivative=True)
+
+
+@pytest.mark.parametrize("method", sorted(CONTROL_METHODS))
+def test_one_control_point_translates(method):
+    deformer = bind(method, CAGE, POINTS, control_points=[1.5 + 0.2j], dtype=np.complex128)
+    moved = deformer.deform([1.8 + 0.1j])
+    assert np.abs(moved - (POINTS + 0.3 - 0.1j)).max() < 1e-9
+
+
+def test_harmonic_refuses_points_outside_even_when_allowed_elsewhere():
+    with pytest.raises(ValueError, match="outside"):
+        bind("harmonic", CAGE, [1.5 + 0.2j, 10.0], allow_outside=True)
