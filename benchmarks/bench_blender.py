@@ -3,11 +3,13 @@
     .venv/bin/python benchmarks/bench_blender.py [--repeats 30]
 
 A plane of 111 x 111 = 12321 vertices, a cage of 272 points and 26 control
-empties (the paper's sizes).  "update" is the extension's own work for one
-frame (read the evaluated targets, one matvec, write the vertices); "frame"
-is end to end: move a control, let the depsgraph evaluate (our handler runs
+empties (the paper's sizes).  A frame is end to end: move the inputs, let
+the depsgraph evaluate (our handler reads the targets, deforms and writes
 inside it) -- the same measure as Mesh Deform's, whose cage is an extruded
-copy of the 272-gon bound at precision 5.  Then P2P on 250000 vertices.
+copy of the 272-gon bound at precision 5.  Two kinds of frame: "edit", one
+cage point or empty moves (an artist dragging; the live deformer then adds
+one column), and "playback", every cage point or empty moves (a full matrix
+product).  Then P2P on 250000 vertices.
 """
 
 import argparse
@@ -97,22 +99,15 @@ def median_ms(samples):
     return 1000 * statistics.median(samples)
 
 
-def time_extension(ext, plane, move, repeats):
-    """(update ms, frame ms): the extension's own update, and move + depsgraph evaluation."""
-    evaluate, runtime = ext.blender.evaluate, ext.blender.runtime
-    updates, frames = [], []
+def time_frames(move, repeats):
+    """Median ms of ``move(step)`` followed by a depsgraph evaluation (our handler runs inside)."""
+    frames = []
     for step in range(repeats):
         move(step)
         started = time.perf_counter()
-        bpy.context.view_layer.update()  # our depsgraph handler deforms inside this
+        bpy.context.view_layer.update()
         frames.append(time.perf_counter() - started)
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        runtime._entries[plane.name].signature = None  # force the full update again
-        started = time.perf_counter()
-        wrote = evaluate.update(plane, depsgraph)
-        updates.append(time.perf_counter() - started)
-        assert wrote and plane.complex_deform.last_error == "", plane.complex_deform.last_error
-    return median_ms(updates), median_ms(frames)
+    return median_ms(frames)
 
 
 def bench_extension(ext, method, subdivisions, repeats):
@@ -128,16 +123,26 @@ def bench_extension(ext, method, subdivisions, repeats):
     bind_s = time.perf_counter() - started
     assert settings.is_bound, settings.last_error
 
-    def move(step):
+    points = empties if method == "P2P" else cage.data.splines[0].points
+    offsets = [0.01 * (1 if step % 2 else -1) for step in range(repeats)]
+
+    def edit(step):  # one input moves
+        shift(points[step % len(points)], offsets[step])
+
+    def playback(step):  # every input moves
+        for point in points:
+            shift(point, offsets[step])
+
+    def shift(point, dx):
         if method == "P2P":
-            empties[step % N_CONTROLS].location.x += 0.01 * (1 if step % 2 else -1)
+            point.location.x += dx
         else:
-            point = cage.data.splines[0].points[step % N_CAGE]
-            point.co.x += 0.01 * (1 if step % 2 else -1)
+            point.co.x += dx
             cage.data.update_tag()
 
-    update_ms, frame_ms = time_extension(ext, plane, move, repeats)
-    return len(plane.data.vertices), bind_s, update_ms, frame_ms
+    edit_ms, playback_ms = time_frames(edit, repeats), time_frames(playback, repeats)
+    assert settings.last_error == "", settings.last_error
+    return len(plane.data.vertices), bind_s, edit_ms, playback_ms
 
 
 def bench_mesh_deform(subdivisions, repeats):
@@ -170,20 +175,18 @@ def main():
     ext = install()
     rows = []
     for method in ("P2P", "CAUCHY_GREEN", "SZEGO"):
-        m, bind_s, update_ms, frame_ms = bench_extension(ext, method, 110, args.repeats)
-        rows.append((method, m, bind_s, update_ms, frame_ms))
+        rows.append((method, *bench_extension(ext, method, 110, args.repeats)))
     m, md_bind, md_frame = bench_mesh_deform(110, args.repeats)
-    rows.append(("MESH_DEFORM (Blender)", m, md_bind, float("nan"), md_frame))
-    m, bind_s, update_ms, frame_ms = bench_extension(ext, "P2P", 499, max(5, args.repeats // 3))
-    rows.append(("P2P 250k", m, bind_s, update_ms, frame_ms))
+    rows.append(("MESH_DEFORM (Blender)", m, md_bind, md_frame, md_frame))
+    rows.append(("P2P 250k", *bench_extension(ext, "P2P", 499, max(5, args.repeats // 3))))
 
-    print(f"\n{'method':<22}{'verts':>8}{'bind s':>9}{'update ms':>11}{'frame ms':>10}"
-          f"{'MD frame / frame':>18}{'bind / MD bind':>16}")
-    for name, m, bind_s, update_ms, frame_ms in rows:
-        ratio = md_frame / frame_ms
-        print(f"{name:<22}{m:>8}{bind_s:>9.3f}{update_ms:>11.3f}{frame_ms:>10.3f}{ratio:>18.1f}{bind_s / md_bind:>16.2f}")
-    print("\nupdate: the extension's read targets + matvec + write; frame: move a control and evaluate the "
-          "depsgraph (handler inside); medians over", args.repeats, "repeats")
+    print(f"\n{'method':<22}{'verts':>8}{'bind s':>9}{'edit ms':>9}{'playback ms':>13}"
+          f"{'MD / edit':>11}{'MD / playback':>15}{'bind / MD bind':>16}")
+    for name, m, bind_s, edit_ms, playback_ms in rows:
+        print(f"{name:<22}{m:>8}{bind_s:>9.3f}{edit_ms:>9.3f}{playback_ms:>13.3f}"
+              f"{md_frame / edit_ms:>11.1f}{md_frame / playback_ms:>15.1f}{bind_s / md_bind:>16.2f}")
+    print("\nframe = move the inputs + depsgraph evaluation (handler inside); edit: one cage point or "
+          "empty moves, playback: all of them; MD = Mesh Deform's frame; medians over", args.repeats, "repeats")
 
 
 if __name__ == "__main__":

@@ -143,7 +143,7 @@ def bind(obj, depsgraph) -> rest.Rest:
     item = runtime.entry(obj.name, data.bind_id)
     item.rest = data
     item.frame_inverse = np.linalg.inv(data.frame)
-    runtime.deformer(item, settings_key(settings), lambda: deformer)
+    runtime.deformer(item, settings_key(settings), lambda: core.live(deformer))
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
     item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
@@ -272,6 +272,22 @@ def _inputs(obj, settings, live, item, depsgraph):
     return key, targets, derivatives, to_local, signature
 
 
+def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """Deformed plane points -> float32 object-local positions.
+
+    Only x and y move; the normal offset's share of the transform is fixed
+    until the plane or the cage object moves, so it is cached, and the frame
+    costs one (m, 2) x (2, 3) float32 product on a view of the points.
+    """
+    key = to_local.tobytes()
+    if not item.to_local or item.to_local[0] != key:
+        fixed = item.rest.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
+        item.to_local = (key, to_local[:3, :2].T.astype(np.float32), fixed.astype(np.float32))
+    _, xy_part, fixed = item.to_local
+    xy = np.ascontiguousarray(moved, dtype=np.complex64).view(np.float32).reshape(-1, 2)
+    return xy @ xy_part + fixed
+
+
 def _update(obj, depsgraph) -> bool:
     settings = obj.complex_deform
     item, data = _rest_for(obj, settings)
@@ -296,10 +312,10 @@ def _update(obj, depsgraph) -> bool:
     key, targets, derivatives, to_local, signature = _inputs(obj, settings, live, item, depsgraph)
     if signature == item.signature:
         return False
-    deformer = runtime.deformer(item, key, lambda: build_deformer(data, key))
+    # Live: an edit that moves a few cage points or empties costs a few columns.
+    deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
     moved = deformer.deform(targets, derivatives)
-    xyz = np.column_stack([moved.real, moved.imag, data.xyz[:, 2]])
-    positions = scene_io.transform(to_local, xyz).astype(np.float32)
+    positions = _mesh_local(item, to_local, moved)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
     overlay.refresh(obj, item, key, targets, derivatives, moved)
     item.signature = signature

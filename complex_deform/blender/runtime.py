@@ -27,6 +27,7 @@ class Entry:
     deformers: dict = field(default_factory=dict)  # settings key -> core Deformer
     signature: object = None  # inputs of the last write, to skip redundant frames
     status: str = ""
+    to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
 
 
 _entries: dict[str, Entry] = {}

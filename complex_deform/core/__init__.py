@@ -9,6 +9,7 @@ clockwise or counter-clockwise and columns follow the caller's vertex order.
 from .binding import METHODS, Deformer, bind
 from .cauchy_green import cauchy_green, cauchy_green_derivative
 from .harmonic import harmonic
+from .live import LiveDeformer, live
 from .mean_value import mean_value
 from .mls import mls
 from .p2p import p2p_correction
@@ -21,6 +22,8 @@ __all__ = [
     "cauchy_green",
     "cauchy_green_derivative",
     "harmonic",
+    "live",
+    "LiveDeformer",
     "mean_value",
     "mls",
     "p2p_correction",

@@ -67,13 +67,8 @@ class Deformer:
             )
         return values
 
-    def deform(self, targets, derivatives=None) -> np.ndarray:
-        """Deformed points ``(m,)`` for target cage vertices or control positions.
-
-        ``derivatives`` (P2P bound with ``derivative_targets``) are the
-        target values of ``g'`` at the constrained control points,
-        ``s * exp(i * theta)``; they default to 1 (no rotation, no scale).
-        """
+    def inputs(self, targets, derivatives=None) -> np.ndarray:
+        """The checked vector the matrix multiplies: targets, then derivative targets."""
         values = self._check_targets(targets, self.n_targets, "targets")
         if self.n_derivatives:
             if derivatives is None:
@@ -86,8 +81,18 @@ class Deformer:
                 "derivatives: this deformer was bound without derivative_targets; "
                 "rebind with derivative_targets to constrain rotation and scale"
             )
+        return values.astype(self.matrix.dtype) if np.iscomplexobj(self.matrix) else values
+
+    def deform(self, targets, derivatives=None) -> np.ndarray:
+        """Deformed points ``(m,)`` for target cage vertices or control positions.
+
+        ``derivatives`` (P2P bound with ``derivative_targets``) are the
+        target values of ``g'`` at the constrained control points,
+        ``s * exp(i * theta)``; they default to 1 (no rotation, no scale).
+        """
+        values = self.inputs(targets, derivatives)
         if np.iscomplexobj(self.matrix):
-            result = self.matrix @ values.astype(self.matrix.dtype)
+            result = self.matrix @ values
         else:
             xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
             moved = self.matrix @ xy
