@@ -202,12 +202,15 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
         image = source_image(obj)
         size = output_size(image, low, high, self.resolution)
         camera = export_camera(context, self.keep_camera)
+        wm = context.window_manager
+        wm.progress_begin(0, 1)  # one render: a busy cursor for its second or so
         try:
             fit_camera(camera, frame, low, high, size)
             with isolated_scene(context, obj, camera, size) as temporary:
                 temporary.render.filepath = target
                 bpy.ops.render.render(write_still=True, scene=temporary.name)
         finally:
+            wm.progress_end()
             if not self.keep_camera:
                 discard_camera(camera)
         if not os.path.isfile(target):
