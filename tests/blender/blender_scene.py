@@ -56,6 +56,16 @@ def empties(locations, collection_name="Controls", parent=None):
     return collection, made
 
 
+def ortho_camera(scene, ortho_scale: float, height: float = 5.0):
+    """A top-down orthographic camera over the origin, made the scene's camera."""
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    camera.data.type, camera.data.ortho_scale = "ORTHO", ortho_scale
+    camera.location = (0, 0, height)
+    scene.collection.objects.link(camera)
+    scene.camera = camera
+    return camera
+
+
 def activate(obj):
     for other in bpy.context.view_layer.objects:
         other.select_set(False)

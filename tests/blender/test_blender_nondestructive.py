@@ -39,12 +39,18 @@ def test_unbind_restores_rest_bit_for_bit(scene):
     assert np.array_equal(_float32_positions(plane.data), rest)
 
 
-def test_rebind_takes_current_cage_as_rest_of_the_original_vertices(scene):
+def _bound_and_bent(cage_radius):
+    """A grid bound to a Bézier circle whose first point was then dragged; also its rest positions."""
     plane = bs.grid()
-    cage = bs.bezier_circle(radius=2.5)
+    cage = bs.bezier_circle(radius=cage_radius)
     rest = _float32_positions(plane.data)
     bs.bind(plane, cage=cage)
     _bend_cage(cage)
+    return plane, cage, rest
+
+
+def test_rebind_takes_current_cage_as_rest_of_the_original_vertices(scene):
+    plane, cage, rest = _bound_and_bent(2.5)
     assert bpy.ops.complex_deform.rebind() == {"FINISHED"}
     assert np.array_equal(_float32_positions(plane.data), rest)  # not the deformed shape
     ref = bs.Reference(plane, cage, cage=cage)
@@ -85,11 +91,7 @@ def test_shape_keys_and_later_modifiers(scene):
 
 
 def test_enabled_off_shows_rest_and_is_keyframable(scene):
-    plane = bs.grid()
-    cage = bs.bezier_circle(radius=2.2)
-    rest = _float32_positions(plane.data)
-    bs.bind(plane, cage=cage)
-    _bend_cage(cage)
+    plane, cage, rest = _bound_and_bent(2.2)
     settings = plane.complex_deform
     settings.enabled = True
     settings.keyframe_insert("enabled", frame=1)

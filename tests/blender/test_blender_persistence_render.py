@@ -38,11 +38,7 @@ def test_cycles_animation_render_shows_the_deformation(scene, tmp_path):
     emission.inputs["Strength"].default_value = 1.0
     material.node_tree.links.new(emission.outputs[0], output.inputs[0])
     plane.data.materials.append(material)
-    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    camera.data.type, camera.data.ortho_scale = "ORTHO", 4.0
-    camera.location = (0, 0, 5)
-    scene.collection.objects.link(camera)
-    scene.camera = camera
+    bs.ortho_camera(scene, 4.0)
     render = scene.render
     render.engine = "CYCLES"
     scene.cycles.samples, scene.cycles.device = 2, "CPU"

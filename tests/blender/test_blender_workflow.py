@@ -299,11 +299,7 @@ def test_rebind_after_deleting_a_control(scene, disc_png):
 def test_transparency_renders_in_cycles(scene, disc_png, tmp_path):
     """The full rectangle with the disc image: outside the disc the material is see-through."""
     plane = make_plane(disc_png, vertex_count=100, use_alpha_outline=False)
-    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
-    camera.data.type, camera.data.ortho_scale = "ORTHO", 2.0
-    camera.location = (0, 0, 5)
-    scene.collection.objects.link(camera)
-    scene.camera = camera
+    bs.ortho_camera(scene, 2.0)
     render = scene.render
     render.engine, render.resolution_x, render.resolution_y = "CYCLES", WIDTH // 2, HEIGHT // 2
     render.resolution_percentage, render.film_transparent = 100, True
