@@ -142,7 +142,6 @@ def bind(obj, depsgraph) -> rest.Rest:
         scene_io.restore_positions(obj.data, data.positions, data.keys)
     item = runtime.entry(obj.name, data.bind_id)
     item.rest = data
-    item.frame_inverse = np.linalg.inv(data.frame)
     runtime.deformer(item, settings_key(settings), lambda: core.live(deformer))
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
@@ -221,8 +220,6 @@ def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
     item = runtime.entry(obj.name, rest.bind_id(settings))
     if item.rest is None:
         item.rest = rest.load(settings)
-    if item.frame_inverse is None:
-        item.frame_inverse = np.linalg.inv(item.rest.frame)
     return item, item.rest
 
 
@@ -262,12 +259,28 @@ def refresh(obj, context, force: bool = False) -> bool:
     return update(obj, context.evaluated_depsgraph_get())
 
 
+def current_frame(settings, data: rest.Rest, depsgraph) -> np.ndarray:
+    """The binding's frame now: the cage object's current location and rotation.
+
+    The plane is carried with the cage object (also when it tilts out of its
+    plane); without a cage it stays in the frame it was bound in.
+    """
+    cage = settings.cage
+    if cage is None or not data.cage.size:
+        return data.frame
+    evaluated = cage.evaluated_get(depsgraph)
+    if not evaluated.is_evaluated:
+        return data.frame  # reading the cage reports why
+    return scene_io.rigid_frame(evaluated.matrix_world)
+
+
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
     key = settings_key(live)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, item.frame_inverse)
+    frame = current_frame(settings, item.rest, depsgraph)
+    targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame))
     evaluated = obj.evaluated_get(depsgraph)
-    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ item.rest.frame
+    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ frame
     signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes())
     return key, targets, derivatives, to_local, signature
 

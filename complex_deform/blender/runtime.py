@@ -23,7 +23,6 @@ CACHE_PER_OBJECT = 4
 class Entry:
     bind_id: str = ""
     rest: object = None  # rest.Rest, loaded once per bind id
-    frame_inverse: object = None  # inverse of rest.frame
     deformers: dict = field(default_factory=dict)  # settings key -> core Deformer
     signature: object = None  # inputs of the last write, to skip redundant frames
     status: str = ""

@@ -125,15 +125,20 @@ class Reference:
         points = [inverse @ (obj.matrix_world @ co) for co in self.rest_local]
         self.rest_xy = np.array([p.x + 1j * p.y for p in points])
         self.rest_normal = np.array([p.z for p in points])
-        self.method, self.params = method, params
+        self.method, self.params, self.cage = method, params, cage
         self.cage_xy = in_plane(self.frame, cage_points_world(cage)) if cage is not None else None
         self.controls_xy = in_plane(self.frame, [e.matrix_world.translation for e in controls]) if controls else None
 
     def deformer(self):
         return core.bind(self.method, self.cage_xy, self.rest_xy, self.controls_xy, **self.params)
 
+    def current_frame(self) -> Matrix:
+        """The frame the plane is carried in now: the cage object's, as it moves; else the bind frame."""
+        return rest_frame(self.cage.matrix_world) if self.cage is not None else self.frame
+
     def expected(self, targets_world, derivatives=None) -> np.ndarray:
         """Object-local positions the core gives for world-space targets."""
-        moved = self.deformer().deform(in_plane(self.frame, targets_world), derivatives)
-        to_local = self.obj.matrix_world.inverted() @ self.frame
+        frame = self.current_frame()
+        moved = self.deformer().deform(in_plane(frame, targets_world), derivatives)
+        to_local = self.obj.matrix_world.inverted() @ frame
         return np.array([(to_local @ Vector((z.real, z.imag, n)))[:] for z, n in zip(moved, self.rest_normal)])

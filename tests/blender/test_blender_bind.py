@@ -36,9 +36,28 @@ def test_bind_with_object_transforms_preserves_normal_component(scene):
     assert np.abs(got - expected).max() < TOL
     assert np.abs(got - rest).max() > 0.05  # it really moved
     # The normal component (cage-frame z) is unchanged.
-    frame_inverse = ref.frame.inverted()
+    frame_inverse = ref.current_frame().inverted()
     normal = [(frame_inverse @ (plane.matrix_world @ bs.Vector(p))).z for p in got]
     assert np.allclose(normal, ref.rest_normal, atol=TOL)
+
+
+def test_tilting_the_cage_object_carries_the_plane_rigidly(scene):
+    """A parent of cage and plane turned 90 degrees about X: the plane turns with it, not flattened."""
+    pivot = bpy.data.objects.new("Pivot", None)
+    scene.collection.objects.link(pivot)
+    plane = bs.grid(location=(0.1, 0.2, 0.0))
+    cage = bs.bezier_circle(radius=2.5)
+    plane.parent = cage.parent = pivot
+    bpy.context.view_layer.update()
+    rest_world = np.array([(plane.matrix_world @ v.co)[:] for v in plane.data.vertices])
+    assert bs.bind(plane, cage=cage, method="SZEGO") == {"FINISHED"}
+    pivot.rotation_euler.x = np.pi / 2
+    bpy.context.view_layer.update()
+    got_world = np.array([(plane.matrix_world @ bs.Vector(p))[:] for p in bs.positions(plane)])
+    turned = rest_world @ np.array(pivot.matrix_world.to_3x3()).T
+    assert plane.complex_deform.last_error == ""
+    assert np.abs(got_world - turned).max() < 1e-4
+    assert np.ptp(got_world[:, 2]) > 1.9  # the 2-wide grid stands up, as the pivot turned it
 
 
 def test_edit_mode_cage_edits_update_live_without_loops(scene, ext):
