@@ -81,6 +81,9 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
     if obj.mode == "EDIT":
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    shared = _shared_mesh_problem(obj)
+    if shared:
+        raise Fault(shared)
     settings = obj.complex_deform
     method = settings.method
     cage = settings.cage
@@ -301,12 +304,25 @@ def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
     return xy @ xy_part + fixed
 
 
+def _shared_mesh_problem(obj) -> str | None:
+    """Each bound object writes its own vertices: a mesh shared by objects cannot follow two cages."""
+    mesh = obj.data
+    if mesh.users - int(mesh.use_fake_user) <= 1:
+        return None
+    return (f"the mesh '{mesh.name}' of '{obj.name}' is shared with other objects (a linked duplicate): "
+            "make it single-user (Object > Relations > Make Single User > Object & Data)")
+
+
 def _update(obj, depsgraph) -> bool:
     settings = obj.complex_deform
     item, data = _rest_for(obj, settings)
     mesh = obj.data
     if obj.mode == "EDIT":
-        raise Fault(f"paused while '{obj.name}' is in Edit Mode (its vertices are being edited)")
+        raise Fault(f"paused while '{obj.name}' is in Edit Mode; vertex edits made now are not kept "
+                    "(the rest shape was stored at bind): to reshape the mesh, Unbind, edit, then Bind")
+    shared = _shared_mesh_problem(obj)
+    if shared:
+        raise Fault(shared + ", then Rebind")
     if len(mesh.vertices) != data.n_vertices:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")

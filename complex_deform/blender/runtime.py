@@ -104,6 +104,8 @@ def bound_names(objects) -> set[str]:
     global _bound_names
     if _bound_names is None:
         _bound_names = {o.name for o in objects if o.type == "MESH" and o.complex_deform.is_bound}
+        for stale in set(_entries) - _bound_names - {""}:
+            del _entries[stale]  # renamed, deleted or unbound: free its matrices
     return _bound_names
 
 

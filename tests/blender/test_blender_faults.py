@@ -144,3 +144,44 @@ def test_panel_draws_in_every_state(scene, ext):
     bpy.ops.complex_deform.unbind()
     shown = draw()
     assert "complex_deform.bind" in shown.ops and "Not bound" in shown.texts
+
+
+def test_a_linked_duplicate_is_reported_and_the_original_keeps_its_shape(scene, capfd, ext):
+    plane, cage, _collection, _empties = _setup(scene)
+    shown = bs.data_positions(plane)
+    twin = plane.copy()  # Alt+D: a new object sharing the mesh
+    scene.collection.objects.link(twin)
+    twin.location.x += 5.0
+    bpy.context.view_layer.update()
+    _scrub(scene, capfd)
+    for obj in (plane, twin):
+        assert "shared with other objects" in obj.complex_deform.last_error
+    assert np.array_equal(bs.data_positions(plane), shown)  # neither wrote over the other
+    bs.activate(twin)
+    with pytest.raises(RuntimeError, match="shared with other objects"):
+        bpy.ops.complex_deform.rebind()
+
+
+def test_bind_refuses_a_shared_mesh(scene):
+    plane = bs.grid()
+    twin = plane.copy()
+    scene.collection.objects.link(twin)
+    cage = bs.bezier_circle(radius=2.2)
+    rest = bs.data_positions(plane)
+    with pytest.raises(RuntimeError, match="shared with other objects"):
+        bs.bind(plane, cage=cage)
+    assert not plane.complex_deform.is_bound and np.array_equal(bs.data_positions(plane), rest)
+
+
+def test_renamed_or_deleted_objects_free_their_matrices(scene, ext):
+    plane, cage, _collection, _empties = _setup(scene)
+    entries = ext.blender.runtime._entries
+    assert "Plane" in entries
+    plane.name = "Renamed"
+    for frame in (2, 3):  # the first frame notices the rename, the next rescan frees the entry
+        scene.frame_set(frame)
+    assert "Plane" not in entries and "Renamed" in entries
+    bpy.data.objects.remove(plane)
+    for frame in (2, 3):
+        scene.frame_set(frame)
+    assert "Renamed" not in entries
