@@ -238,6 +238,8 @@ def update(obj, depsgraph) -> bool:
         changed = runtime.set_status(name, "")
     except (Fault, ValueError) as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
+        if changed and depsgraph.mode == "RENDER":
+            print(f"complex_deform: '{name}' keeps its last shape in this render: {runtime.status(name)}")
         runtime.entry(name, rest.bind_id(obj.complex_deform)).signature = None
     except Exception as problem:  # noqa: BLE001 - a handler must never raise per frame
         written, changed = False, runtime.set_status(name, f"internal error ({type(problem).__name__}: {problem}); "

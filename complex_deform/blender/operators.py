@@ -2,7 +2,7 @@
 
 import bpy
 
-from . import evaluate, rest
+from . import evaluate, rest, scene_io
 from .scene_io import Fault
 
 
@@ -39,6 +39,10 @@ class _BindBase:
         self.report({"INFO"}, f"Bound '{obj.name}': {data.n_vertices} vertices, "
                               f"{data.cage.size} cage points, {data.controls.size} controls "
                               f"in {data.seconds:.2f} s")
+        hidden = [o.name for o in scene_io.inputs(obj.complex_deform) if scene_io.hidden_from_render(o)]
+        if hidden:
+            self.report({"WARNING"}, f"{', '.join(hidden)} disabled in renders: renders will not follow "
+                                     "them; enable them in renders (they draw nothing there)")
         return {"FINISHED"}
 
 

@@ -63,13 +63,26 @@ def cage_problem(cage) -> str | None:
     return None
 
 
+def hidden_from_render(obj) -> bool:
+    """Disabled in renders itself or through a collection: render depsgraphs leave it out."""
+    return obj.hide_render or any(collection.hide_render for collection in obj.users_collection)
+
+
+def not_evaluated(obj, depsgraph, role: str, fix: str) -> Fault:
+    """Why ``obj`` is missing from ``depsgraph``, and what to do."""
+    if depsgraph.mode == "RENDER" and hidden_from_render(obj):
+        return Fault(f"the {role} '{obj.name}' is disabled in renders (the camera icon in the Outliner, on it "
+                     "or its collection), so a render cannot follow it: enable it in renders (an unbevelled "
+                     "curve or an empty draws nothing in a render)")
+    return Fault(f"the {role} '{obj.name}' is not in this scene's view layer: {fix}")
+
+
 def cage_world(cage, depsgraph) -> np.ndarray:
     """The evaluated cage (hooks, shape keys, animation applied) as a world-space polyline ``(n, 3)``."""
     evaluated = cage.evaluated_get(depsgraph)
     mesh = evaluated.to_mesh() if evaluated.is_evaluated else None
     if mesh is None:
-        raise Fault(f"the cage '{cage.name}' is not in this scene's view layer: link it back, or pick another "
-                    "cage and Rebind")
+        raise not_evaluated(cage, depsgraph, "cage", "link it back, or pick another cage and Rebind")
     try:
         n = len(mesh.vertices)
         co = np.empty(n * 3, dtype=np.float32)
@@ -92,13 +105,19 @@ def control_empties(collection) -> list:
     return sorted((o for o in collection.all_objects if o.type == "EMPTY"), key=lambda o: o.name)
 
 
+def inputs(settings) -> list:
+    """The cage and control empties that drive an object (those set)."""
+    cage = [settings.cage] if settings.cage is not None else []
+    return cage + control_empties(settings.controls)
+
+
 def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     """World locations ``(p, 3)`` and world matrices ``(p, 4, 4)`` of evaluated empties."""
     matrices = np.empty((len(empties), 4, 4))
     for index, empty in enumerate(empties):
         evaluated = empty.evaluated_get(depsgraph)
         if not evaluated.is_evaluated:
-            raise Fault(f"the control empty '{empty.name}' is not in this scene's view layer: link it back or rebind")
+            raise not_evaluated(empty, depsgraph, "control empty", "link it back or Rebind")
         matrices[index] = evaluated.matrix_world
     return matrices[:, :3, 3].copy(), matrices
 

@@ -105,3 +105,26 @@ def test_saved_file_deforms_identically_in_a_fresh_process(scene, tmp_path):
     assert np.abs(np.array(out["frame1"]) - expected_1).max() < 1e-6
     assert np.abs(expected_2 - expected_1).max() > 0.05
     assert "Traceback" not in result.stdout + result.stderr
+
+
+def test_a_cage_disabled_in_renders_is_explained_once_not_per_frame(scene, tmp_path, capfd):
+    plane = bs.grid(subdivisions=8)
+    cage = bs.bezier_circle(radius=1.8)
+    cage.hide_render = True
+    bs.activate(plane)
+    plane.complex_deform.cage = cage
+    assert bpy.ops.complex_deform.bind() == {"FINISHED"}
+    assert "disabled in renders" in capfd.readouterr().out  # the bind's warning
+    cage.keyframe_insert("scale", frame=1)
+    cage.scale = (1.4, 1.4, 1.4)
+    cage.keyframe_insert("scale", frame=3)
+    bs.ortho_camera(scene, 4.0)
+    scene.render.engine, scene.cycles.samples = "CYCLES", 1
+    scene.render.resolution_x = scene.render.resolution_y = 8
+    scene.frame_start, scene.frame_end = 1, 3
+    scene.render.filepath = str(tmp_path / "frame_")
+    bpy.ops.render.render(animation=True)
+    out = capfd.readouterr()
+    notices = [line for line in out.out.splitlines() if "keeps its last shape in this render" in line]
+    assert len(notices) == 1 and "disabled in renders" in notices[0]
+    assert "Traceback" not in out.out + out.err
