@@ -133,14 +133,17 @@ def _inputs(obj) -> list:
     return found
 
 
-def export_camera(context, keep: bool):
-    """The named export camera (reused if it exists); linked to the scene only if it is to be kept."""
+def export_camera():
+    """The named export camera (reused if it exists), not linked to any scene yet."""
     camera = bpy.data.objects.get(CAMERA_NAME)
     if camera is None or camera.type != "CAMERA":
         camera = bpy.data.objects.new(CAMERA_NAME, bpy.data.cameras.new(CAMERA_NAME))
-    if keep and context.scene.objects.get(camera.name) is None:
-        context.scene.collection.objects.link(camera)
     return camera
+
+
+def keep_in_scene(context, camera) -> None:
+    if context.scene.objects.get(camera.name) is None:
+        context.scene.collection.objects.link(camera)
 
 
 def discard_camera(camera) -> None:
@@ -185,7 +188,7 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
     def execute(self, context):
         try:
             return self._export(context)
-        except (Fault, OSError) as problem:
+        except (Fault, OSError, RuntimeError) as problem:  # RuntimeError: the render itself failed
             self.report({"ERROR"}, f"Cannot export: {evaluate.artist_message(problem)}")
             return {"CANCELLED"}
 
@@ -201,18 +204,22 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
         low, high = deformed_bounds(obj, context.evaluated_depsgraph_get(), frame)
         image = source_image(obj)
         size = output_size(image, low, high, self.resolution)
-        camera = export_camera(context, self.keep_camera)
+        camera = export_camera()
         wm = context.window_manager
         wm.progress_begin(0, 1)  # one render: a busy cursor for its second or so
+        rendered = False
         try:
             fit_camera(camera, frame, low, high, size)
             with isolated_scene(context, obj, camera, size) as temporary:
                 temporary.render.filepath = target
                 bpy.ops.render.render(write_still=True, scene=temporary.name)
+            rendered = True
         finally:
             wm.progress_end()
-            if not self.keep_camera:
-                discard_camera(camera)
+            if rendered and self.keep_camera:
+                keep_in_scene(context, camera)
+            else:
+                discard_camera(camera)  # also after a failure: nothing is left behind
         if not os.path.isfile(target):
             raise Fault(f"the render did not write '{target}'")
         source = f"the resolution of '{image.name}'" if image is not None else \

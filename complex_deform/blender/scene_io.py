@@ -57,6 +57,9 @@ def cage_problem(cage) -> str | None:
     if not spline.use_cyclic_u:
         return (f"the cage '{cage.name}' is an open curve: close it "
                 "(Edit Mode > Curve > Toggle Cyclic, Alt+C)")
+    if curve.dimensions == "2D" and curve.fill_mode != "NONE":
+        return (f"the cage '{cage.name}' is a filled 2D curve (Fill Mode {curve.fill_mode.title()}): "
+                "set Fill Mode to None in its Shape settings")
     if curve.extrude or curve.bevel_depth or curve.bevel_object is not None:
         return (f"the cage '{cage.name}' has Extrude or Bevel geometry: set Extrude and Bevel Depth to 0 "
                 "and clear Bevel Object")

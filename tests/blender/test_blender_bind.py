@@ -91,7 +91,7 @@ def _snapshot(plane):
 
 @pytest.mark.parametrize("case", [
     "open", "two_points", "two_splines", "self_intersecting", "outside", "controls_outside",
-    "no_controls", "non_mesh", "no_cage",
+    "no_controls", "non_mesh", "no_cage", "filled",
 ])
 def test_bad_input_reports_and_changes_nothing(scene, case):
     plane = bs.grid(size=2.0)
@@ -120,6 +120,9 @@ def test_bad_input_reports_and_changes_nothing(scene, case):
         settings["method"] = "P2P"
     elif case == "no_cage":
         pass
+    elif case == "filled":
+        settings["cage"] = bs.poly_cage(square)
+        settings["cage"].data.dimensions, settings["cage"].data.fill_mode = "2D", "FRONT"
     for key, value in settings.items():
         setattr(plane.complex_deform, key, value)
     if case == "non_mesh":
@@ -131,6 +134,8 @@ def test_bad_input_reports_and_changes_nothing(scene, case):
         bpy.ops.complex_deform.bind()
     message = str(error.value)
     assert "Cannot bind" in message and len(message) > 40
+    if case == "filled":
+        assert "set Fill Mode to None" in message
     after = _snapshot(plane)
     assert np.array_equal(before[0], after[0]) and before[1] == after[1]
     assert not plane.complex_deform.is_bound

@@ -163,7 +163,7 @@ def test_without_an_image_the_resolution_sets_the_longer_side(scene, tmp_path):
     assert CAMERA not in bpy.data.objects and len(bpy.data.cameras) == 0  # the temporary camera is gone
 
 
-@pytest.mark.parametrize("case", ["not a mesh", "unwritable"])
+@pytest.mark.parametrize("case", ["not a mesh", "unwritable", "flat"])
 def test_bad_input_cancels(scene, tmp_path, case):
     plane = _textured_plane()
     blocker = tmp_path / "a_file"
@@ -172,7 +172,11 @@ def test_bad_input_cancels(scene, tmp_path, case):
     if case == "not a mesh":
         bs.activate(bs.bezier_circle())
         path = str(tmp_path / "x.png")
-    with pytest.raises(RuntimeError, match="(?i)cannot export: .*(select the plane|a file is in the way)"):
-        bpy.ops.complex_deform.export_image(filepath=path)
+    if case == "flat":  # no area to frame, and Keep Camera asked: still nothing left behind
+        for vertex in plane.data.vertices:
+            vertex.co.y = 0.0
+        path = str(tmp_path / "x.png")
+    with pytest.raises(RuntimeError, match="(?i)cannot export: .*(select the plane|a file is in the way|area)"):
+        bpy.ops.complex_deform.export_image(filepath=path, keep_camera=case == "flat")
     assert sorted(os.listdir(tmp_path)) == ["a_file"] and CAMERA not in bpy.data.objects
     assert plane.name in bpy.data.objects
