@@ -161,7 +161,10 @@ def unbind(obj) -> str:
     if rest.is_bound(settings):
         data = rest.load(settings)
         if data.n_vertices == len(obj.data.vertices):
-            scene_io.restore_positions(obj.data, data.positions, data.keys)
+            untouched = scene_io.restore_positions(obj.data, data.positions, data.keys)
+            if untouched:
+                warning = (f"the shape keys {', '.join(untouched)} were added after bind and were left as "
+                           "they are (they may hold the deformed shape)")
         else:
             warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
                        "its rest positions could not be restored")

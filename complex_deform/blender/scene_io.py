@@ -182,13 +182,25 @@ def write_positions(mesh, positions: np.ndarray, rest_keys: dict, rest_positions
     mesh.update_tag()
 
 
-def restore_positions(mesh, rest_positions: np.ndarray, rest_keys: dict) -> None:
-    """Put back exactly what bind captured (bit for bit)."""
+def restore_positions(mesh, rest_positions: np.ndarray, rest_keys: dict) -> list[str]:
+    """Put back exactly what bind captured (bit for bit).
+
+    Returns the names of shape keys added after bind that were left as they
+    are; a basis key added to a mesh bound without keys took the deformed
+    shape, so it gets the rest positions.
+    """
+    untouched = []
     keys = mesh.shape_keys
     if keys is not None:
         for block in keys.key_blocks:
-            if block.name in rest_keys and len(block.data) * 3 == rest_keys[block.name].size:
-                block.data.foreach_set("co", np.ascontiguousarray(rest_keys[block.name]).ravel())
+            stored = rest_keys.get(block.name)
+            if stored is None and not rest_keys and block == keys.reference_key:
+                stored = rest_positions
+            if stored is not None and len(block.data) * 3 == stored.size:
+                block.data.foreach_set("co", np.ascontiguousarray(stored, np.float32).ravel())
+            else:
+                untouched.append(block.name)
         keys.update_tag()
     mesh.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(rest_positions, np.float32).ravel())
     mesh.update_tag()
+    return untouched

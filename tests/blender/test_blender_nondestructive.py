@@ -145,3 +145,19 @@ def test_settings_changed_from_python_apply_at_once(scene):
     assert np.abs(stiff - deformed).max() > 1e-3
     settings.method = "MLS_SIMILARITY"
     assert np.abs(_float32_positions(plane.data) - stiff).max() > 1e-3
+
+
+def test_unbind_after_shape_keys_were_added_shows_the_rest_and_warns(scene, capfd):
+    plane, cage, rest = _bound_and_bent(2.5)
+    assert np.abs(_float32_positions(plane.data) - rest).max() > 0.05
+    plane.shape_key_add(name="Basis")  # captures the deformed shape
+    extra = plane.shape_key_add(name="Extra")
+    bs.activate(plane)
+    capfd.readouterr()
+    assert bpy.ops.complex_deform.unbind() == {"FINISHED"}
+    assert "Extra were added after bind" in capfd.readouterr().out  # left as it is, and said so
+    basis = np.empty(rest.size, np.float32)
+    plane.data.shape_keys.reference_key.data.foreach_get("co", basis)
+    assert np.array_equal(basis, rest)  # the basis got the rest back
+    extra.value = 0.0
+    assert np.abs(bs.positions(plane).ravel() - rest).max() < 1e-6
