@@ -13,31 +13,22 @@ product).  Then P2P on 250000 vertices.
 """
 
 import argparse
-import importlib
-import os
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-os.environ["BLENDER_USER_RESOURCES"] = tempfile.mkdtemp(prefix="complex_deform_bench_")
+sys.path.insert(0, str(ROOT))
 
-import bpy  # noqa: E402  (after BLENDER_USER_RESOURCES)
+from tools import blender_env  # noqa: E402
+
+blender_env.use_private_user_folder(force=True)  # before the first import of bpy
+
+import bpy  # noqa: E402
 import numpy as np  # noqa: E402
 
 N_CAGE, N_CONTROLS = 272, 26
-
-
-def install():
-    out = Path(tempfile.mkdtemp(prefix="complex_deform_dist_"))
-    result = subprocess.run([sys.executable, str(ROOT / "tools" / "build_extension.py"), "--out", str(out)],
-                            check=True, capture_output=True, text=True)
-    zip_path = result.stdout.strip().splitlines()[-1]
-    bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
-    return importlib.import_module("bl_ext.user_default.complex_deform")
 
 
 def cage_outline(n=N_CAGE, radius=2.4):
@@ -110,7 +101,7 @@ def time_frames(move, repeats):
     return median_ms(frames)
 
 
-def bench_extension(ext, method, subdivisions, repeats):
+def bench_extension(method, subdivisions, repeats):
     bpy.ops.wm.read_homefile(use_empty=True)
     plane = make_plane(subdivisions)
     cage = make_curve_cage(cage_outline())
@@ -172,13 +163,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=30)
     args = parser.parse_args()
-    ext = install()
+    blender_env.install_extension()
     rows = []
     for method in ("P2P", "CAUCHY_GREEN", "SZEGO"):
-        rows.append((method, *bench_extension(ext, method, 110, args.repeats)))
+        rows.append((method, *bench_extension(method, 110, args.repeats)))
     m, md_bind, md_frame = bench_mesh_deform(110, args.repeats)
     rows.append(("MESH_DEFORM (Blender)", m, md_bind, md_frame, md_frame))
-    rows.append(("P2P 250k", *bench_extension(ext, "P2P", 499, max(5, args.repeats // 3))))
+    rows.append(("P2P 250k", *bench_extension("P2P", 499, max(5, args.repeats // 3))))
 
     print(f"\n{'method':<22}{'verts':>8}{'bind s':>9}{'edit ms':>9}{'playback ms':>13}"
           f"{'MD / edit':>11}{'MD / playback':>15}{'bind / MD bind':>16}")

@@ -110,6 +110,8 @@ def read(path) -> PointCache:
     with open(path, "rb") as file:
         data = file.read()
     if data.startswith(PC2_MAGIC):
+        if len(data) < PC2_HEADER.size:
+            raise ValueError(f"{path}: too short for a PC2 header")
         _magic, _version, points, start, rate, count = PC2_HEADER.unpack_from(data)
         samples = _samples(data, PC2_HEADER.size, count, points, "PC2")
         return PointCache("PC2", samples, start_frame=start, sample_rate=rate)

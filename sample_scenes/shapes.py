@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from complex_deform.samples import resample_outline, two_legged_figure
+from complex_deform.samples import two_legged_figure
 
 
 @dataclass

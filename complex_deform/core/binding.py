@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
-from .geometry import Cage, as_points, check_distinct, check_inside, make_cage, outside_error
+from .geometry import BOUNDARY_TOL, Cage, as_points, check_distinct, check_inside, make_cage, outside_error
 
 CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
 CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
@@ -140,9 +140,11 @@ def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> Non
 
 def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
                         derivative: bool = False):
-    """Fill ``out`` with ``C(z) @ right`` (``C'(z) @ right`` for the derivative);
-    refuse points the winding puts outside."""
-    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative))
+    """Fill ``out`` with ``C(z) @ right`` (``C'(z) @ right`` for the derivative), columns in
+    the caller's order; refuse points the winding puts outside (unless allowed)."""
+    tol = 0.0 if allow_outside else BOUNDARY_TOL * cage.scale
+    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative), caller_columns=True,
+                                   boundary_tol=tol)
     if not allow_outside:
         outside = np.flatnonzero(winding < 0.5)
         if outside.size:
@@ -231,7 +233,7 @@ def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, d
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
-    return Deformer("cauchy_green", cage.to_caller(matrix), cage.to_caller(cage.vertices))
+    return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices))
 
 
 def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
@@ -241,8 +243,8 @@ def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivati
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
     M = szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, M, matrix, allow_outside, derivative)
-    return Deformer("szego", cage.to_caller(matrix), cage.to_caller(cage.vertices))
+    _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
+    return Deformer("szego", matrix, cage.to_caller(cage.vertices))
 
 
 def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):

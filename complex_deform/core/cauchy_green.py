@@ -23,7 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .geometry import Cage, as_points, make_cage
+from .geometry import Cage, as_points, boundary_projection, make_cage
 
 TWO_PI_I = 2j * np.pi
 # A point this close to a vertex (relative to the cage size) is at the vertex.
@@ -92,27 +92,27 @@ def _coordinates_chunk(cage: Cage, z: np.ndarray):
     return C, winding
 
 
-def _derivative_chunk(cage: Cage, z: np.ndarray, order: int, with_winding: bool = False):
+def _derivative_chunk(cage: Cage, z: np.ndarray, order: int):
+    """Derivative coordinates (internal vertex order) and winding numbers."""
     B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
     if rows.size:
+        at = z[rows[0]]
         raise ValueError(
-            f"derivative coordinates are singular at cage vertices: point "
-            f"{int(rows[0])} sits on vertex {int(vertex[0])}; "
-            "sample derivatives away from the vertices"
+            f"derivative coordinates are singular at cage vertices: a point at "
+            f"({at.real:.6g}, {at.imag:.6g}) sits on a cage vertex; move it off the vertex"
         )
     if order == 1:
         per_edge = L / cage.edges[None, :]
     else:
         per_edge = 1.0 / (B * B_next)
-    D = (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I
-    return (D, winding) if with_winding else D
+    return (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I, winding
 
 
 def _chunk_rows(n: int) -> int:
     return max(64, CHUNK_ENTRIES // max(n, 1))
 
 
-def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | None = None):
+def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray):
     """Fill ``out[rows]`` with ``work(z[rows], rows)`` chunk by chunk, on a few threads.
 
     NumPy releases the GIL inside its loops, so two threads nearly halve the
@@ -124,7 +124,7 @@ def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | 
     def fill(rows):
         out[rows] = work(z[rows], rows)
 
-    workers = workers or min(len(slices), os.cpu_count() or 1, 4)
+    workers = min(len(slices), os.cpu_count() or 1, 4)
     if workers <= 1 or len(slices) == 1:
         for rows in slices:
             fill(rows)
@@ -135,22 +135,41 @@ def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray, workers: int | 
 
 
 def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray,
-                      order: int = 0) -> np.ndarray:
-    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``), internal column order;
-    ``order`` 1 or 2 uses the derivative coordinates instead.
+                      order: int = 0, caller_columns: bool = False, boundary_tol: float = 0.0) -> np.ndarray:
+    """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``); ``order`` 1 or 2 uses
+    the derivative coordinates instead.  Returns each point's winding number.
 
-    Returns the winding number of each point, computed on the way.
+    ``caller_columns`` puts the columns of ``C`` in the caller's vertex order
+    chunk by chunk (no reordered copy of the whole matrix; with ``right`` the
+    caller orders ``right``).  Points outside the cage but within
+    ``boundary_tol`` of its boundary are moved onto it first, so that a mesh
+    vertex a rounding error outside gets the boundary value, as it would
+    inside.
     """
+    columns = cage.order if caller_columns and right is None and cage.was_clockwise else None
+
+    def evaluate(points):
+        if order:
+            C, winding = _derivative_chunk(cage, points, order)
+        else:
+            C, winding = _coordinates_chunk(cage, points)
+        if columns is not None:
+            C = C[:, columns]
+        return (C if right is None else C @ right), winding
+
     winding = np.empty(z.size)
 
     def work(points, rows):
-        if order:
-            C, winding[rows] = _derivative_chunk(cage, points, order, with_winding=True)
-        else:
-            C, winding[rows] = _coordinates_chunk(cage, points)
-        return C if right is None else C @ right
+        result, winding[rows] = evaluate(points)
+        return result
 
     map_chunks(cage, z, work, out)
+    outside = np.flatnonzero(winding < 0.5) if boundary_tol > 0 else ()
+    if len(outside):
+        distance, nearest = boundary_projection(cage.vertices, z[outside])
+        rows = outside[distance <= boundary_tol]
+        if rows.size:
+            out[rows], winding[rows] = evaluate(nearest[distance <= boundary_tol])
     return winding
 
 
@@ -165,8 +184,8 @@ def cauchy_green(cage, z, dtype=np.complex128) -> np.ndarray:
     cage = make_cage(cage)
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=dtype)
-    coordinates_times(cage, z, None, out)
-    return cage.to_caller(out)
+    coordinates_times(cage, z, None, out, caller_columns=True)
+    return out
 
 
 def cauchy_green_derivative(cage, z, order: int = 1, dtype=np.complex128) -> np.ndarray:
@@ -181,5 +200,5 @@ def cauchy_green_derivative(cage, z, order: int = 1, dtype=np.complex128) -> np.
     cage = make_cage(cage)
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=dtype)
-    map_chunks(cage, z, lambda points, _: _derivative_chunk(cage, points, order), out)
-    return cage.to_caller(out)
+    coordinates_times(cage, z, None, out, order=order, caller_columns=True)
+    return out

@@ -15,6 +15,8 @@ import numpy as np
 EDGE_LENGTH_TOL = 1e-9
 COINCIDENT_TOL = 1e-9
 AREA_TOL = 1e-12
+# A point this close to the boundary is on it (mesh vertices carry float32 rounding).
+BOUNDARY_TOL = 1e-9
 
 
 def as_points(values, name: str = "points") -> np.ndarray:
@@ -217,18 +219,29 @@ def winding_numbers(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np
     return out
 
 
-def boundary_distance(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np.ndarray:
-    """Euclidean distance from each point to the polygon's boundary."""
+def boundary_projection(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096):
+    """Distance from each point to the polygon's boundary, and the nearest boundary point."""
     z = np.asarray(z, dtype=np.complex128)
     a = polygon[None, :]
     edge = (np.roll(polygon, -1) - polygon)[None, :]
     length2 = np.abs(edge) ** 2
-    out = np.empty(z.size, dtype=np.float64)
+    distance = np.empty(z.size, dtype=np.float64)
+    nearest = np.empty(z.size, dtype=np.complex128)
     for start in range(0, z.size, chunk):
         p = z[start:start + chunk, None]
         t = np.clip((np.conj(edge) * (p - a)).real / length2, 0.0, 1.0)
-        out[start:start + chunk] = np.abs(p - (a + t * edge)).min(axis=1)
-    return out
+        foot = a + t * edge
+        gap = np.abs(p - foot)
+        best = gap.argmin(axis=1)
+        rows = np.arange(best.size)
+        distance[start:start + chunk] = gap[rows, best]
+        nearest[start:start + chunk] = foot[rows, best]
+    return distance, nearest
+
+
+def boundary_distance(polygon: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Euclidean distance from each point to the polygon's boundary."""
+    return boundary_projection(polygon, z)[0]
 
 
 def inside_mask(polygon: np.ndarray, z: np.ndarray, boundary_tol: float = 0.0) -> np.ndarray:
@@ -240,25 +253,24 @@ def inside_mask(polygon: np.ndarray, z: np.ndarray, boundary_tol: float = 0.0) -
     return inside
 
 
-def outside_error(name: str, z: np.ndarray, bad: np.ndarray, where: str = "outside") -> ValueError:
+def outside_error(name: str, z: np.ndarray, bad: np.ndarray) -> ValueError:
     """The error for points ``z[bad]`` that lie outside the cage."""
     first = z[bad[0]]
     return ValueError(
-        f"{name}: {bad.size} of {z.size} point(s) lie {where} the cage "
+        f"{name}: {bad.size} of {z.size} point(s) lie outside the cage "
         f"(first: index {bad[0]} at ({first.real:.6g}, {first.imag:.6g})); "
         "enlarge the cage so that it encloses them"
     )
 
 
-def check_inside(cage: Cage, z: np.ndarray, name: str, allow_boundary: bool = True) -> None:
-    """Raise ``ValueError`` naming how many points of ``z`` lie outside the cage and where."""
-    tol = 1e-9 * cage.scale if allow_boundary else 0.0
-    inside = inside_mask(cage.vertices, z, tol)
-    if not allow_boundary:
-        inside &= boundary_distance(cage.vertices, z) > 1e-9 * cage.scale
+def check_inside(cage: Cage, z: np.ndarray, name: str) -> None:
+    """Raise ``ValueError`` naming how many points of ``z`` lie outside the cage and where.
+
+    Points within ``BOUNDARY_TOL`` (relative) of the boundary count as on it.
+    """
+    inside = inside_mask(cage.vertices, z, BOUNDARY_TOL * cage.scale)
     if not inside.all():
-        where = "outside" if allow_boundary else "outside or on the boundary of"
-        raise outside_error(name, z, np.flatnonzero(~inside), where)
+        raise outside_error(name, z, np.flatnonzero(~inside))
 
 
 def check_distinct(z: np.ndarray, scale: float, name: str) -> None:

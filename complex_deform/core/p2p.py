@@ -48,10 +48,21 @@ def _derivative_indices(derivative_targets, p: int) -> np.ndarray:
     return index
 
 
+def _positive_number(value, name: str, allow_zero: bool = False) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(number) or number < 0 or (number == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+    return number
+
+
 def _smoothness_rows(cage, samples_per_edge: int) -> np.ndarray:
     """``W^1/2 D``: second-derivative coordinates at boundary quadrature nodes."""
     samples = boundary_samples(cage, samples_per_edge)
-    D = _derivative_chunk(cage, samples.points, order=2)
+    D, _ = _derivative_chunk(cage, samples.points, order=2)
     return np.sqrt(samples.weights)[:, None] * D
 
 
@@ -93,10 +104,8 @@ def p2p_correction(
     controls = as_points(control_points, "control_points")
     check_distinct(controls, cage.scale, "control_points")
     check_inside(cage, controls, "control_points")
-    if not np.isfinite(smoothness) or smoothness < 0:
-        raise ValueError(f"smoothness must be a finite number > 0, got {smoothness!r}")
-    if not np.isfinite(derivative_weight) or derivative_weight <= 0:
-        raise ValueError(f"derivative_weight must be a finite number > 0, got {derivative_weight!r}")
+    smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
+    derivative_weight = _positive_number(derivative_weight, "derivative_weight")
     p = controls.size
     index = _derivative_indices(derivative_targets, p)
     n = cage.n
@@ -105,7 +114,7 @@ def p2p_correction(
         return N if internal_order else N[cage.order]
 
     position_rows, _ = _coordinates_chunk(cage, controls)
-    derivative_rows = _derivative_chunk(cage, controls[index], order=1)
+    derivative_rows, _ = _derivative_chunk(cage, controls[index], order=1)
     smooth = _smoothness_rows(cage, samples_per_edge)
     if exact:
         constraints = np.vstack([position_rows, derivative_rows])

@@ -90,3 +90,24 @@ def test_one_control_point_translates(method):
 def test_harmonic_refuses_points_outside_even_when_allowed_elsewhere():
     with pytest.raises(ValueError, match="outside"):
         bind("harmonic", CAGE, [1.5 + 0.2j, 10.0], allow_outside=True)
+
+
+@pytest.mark.parametrize("method", ["cauchy_green", "szego"])
+def test_points_a_rounding_error_outside_get_the_boundary_value(method):
+    square = np.array([0, 1, 1 + 1j, 1j])
+    on_edge = np.array([0.3, 1 + 0.6j])
+    just_outside = on_edge + np.array([-1e-10j, 1e-10])  # below the bottom edge, right of the right one
+    exact = bind(method, square, on_edge, dtype=np.complex128)
+    rounded = bind(method, square, just_outside, dtype=np.complex128)
+    targets = square * np.exp(0.3j) + 0.1
+    assert np.abs(rounded.deform(targets) - exact.deform(targets)).max() < 1e-12
+    with pytest.raises(ValueError, match="outside the cage"):
+        bind(method, square, [0.3 - 1e-6j])  # beyond the tolerance: really outside
+
+
+def test_a_clockwise_cage_stores_a_contiguous_matrix_in_caller_order():
+    clockwise = CAGE[::-1]
+    deformer = bind("cauchy_green", clockwise, POINTS, dtype=np.complex128)
+    assert deformer.matrix.flags.c_contiguous  # no strided copy per frame
+    expected = bind("cauchy_green", CAGE, POINTS, dtype=np.complex128).matrix[:, ::-1]
+    assert np.array_equal(deformer.matrix, expected)

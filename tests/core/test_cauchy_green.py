@@ -143,7 +143,7 @@ class TestDerivatives:
         d_edge = cauchy_green_derivative(self.cage, [edge_point], order=2)
         d_inside = cauchy_green_derivative(self.cage, [inside], order=2)
         assert np.abs(d_edge - d_inside).max() < 1e-4 * np.abs(d_edge).max()
-        with pytest.raises(ValueError, match="singular at cage vertices"):
-            cauchy_green_derivative(self.cage, [self.cage[4]])
+        with pytest.raises(ValueError, match=r"singular at cage vertices: a point at \(-0\.16\d*, 1\.13"):
+            cauchy_green_derivative(self.cage, [self.z[0], self.cage[3]])
         with pytest.raises(ValueError, match="order"):
             cauchy_green_derivative(self.cage, self.z, order=3)

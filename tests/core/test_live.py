@@ -37,7 +37,7 @@ def test_many_changes_or_the_resync_count_trigger_a_full_product():
         targets[step] += 0.01
         live.deform(targets)
     assert live.partial_updates == 1  # three partial updates, then a full resync, then one more
-    assert np.array_equal(live.deform(targets), live.deform(targets))  # unchanged: the cached result
+    assert np.abs(live.deform(targets) - deformer.deform(targets)).max() < 2e-6  # unchanged: the cached result
 
 
 def test_derivative_targets_and_offsets_are_followed():

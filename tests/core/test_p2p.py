@@ -110,6 +110,8 @@ def test_bad_parameters_are_refused_with_a_message():
         p2p_correction(CAGE, CONTROLS, smoothness=0)
     with pytest.raises(ValueError, match="smoothness"):
         p2p_correction(CAGE, CONTROLS, smoothness=float("nan"))
+    with pytest.raises(ValueError, match="smoothness must be a number"):
+        p2p_correction(CAGE, CONTROLS, smoothness="soft")
     with pytest.raises(ValueError, match="indices must lie"):
         p2p_correction(CAGE, CONTROLS, derivative_targets=[9])
     with pytest.raises(ValueError, match="outside"):

@@ -85,3 +85,10 @@ def test_bad_shapes_are_refused(tmp_path):
     with pytest.raises(ValueError, match=r"\(3, 3\)"):
         with pointcache.CacheWriter(tmp_path / "x", "PC2", 3, 1) as writer:
             writer.write(np.zeros((2, 3)))
+
+
+def test_a_truncated_pc2_header_is_a_clear_error(tmp_path):
+    path = tmp_path / "short.pc2"
+    path.write_bytes(b"POINTCACHE2\0" + b"\x01\x00")
+    with pytest.raises(ValueError, match="too short for a PC2 header"):
+        pointcache.read(path)
