@@ -219,18 +219,23 @@ def winding_numbers(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np
     return out
 
 
+def project_onto_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Parameter ``t`` in [0, 1] and foot point of the projection of ``p`` onto
+    segments ``a -> b`` (arrays broadcast together)."""
+    edge = b - a
+    t = np.clip((np.conj(edge) * (p - a)).real / np.maximum(np.abs(edge) ** 2, 1e-300), 0.0, 1.0)
+    return t, a + t * edge
+
+
 def boundary_projection(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096):
     """Distance from each point to the polygon's boundary, and the nearest boundary point."""
     z = np.asarray(z, dtype=np.complex128)
-    a = polygon[None, :]
-    edge = (np.roll(polygon, -1) - polygon)[None, :]
-    length2 = np.abs(edge) ** 2
+    a, b = polygon[None, :], np.roll(polygon, -1)[None, :]
     distance = np.empty(z.size, dtype=np.float64)
     nearest = np.empty(z.size, dtype=np.complex128)
     for start in range(0, z.size, chunk):
         p = z[start:start + chunk, None]
-        t = np.clip((np.conj(edge) * (p - a)).real / length2, 0.0, 1.0)
-        foot = a + t * edge
+        _, foot = project_onto_segments(p, a, b)
         gap = np.abs(p - foot)
         best = gap.argmin(axis=1)
         rows = np.arange(best.size)

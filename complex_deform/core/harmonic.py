@@ -50,7 +50,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .geometry import Cage, as_points, boundary_distance, check_inside, make_cage, winding_numbers
+from .geometry import (
+    BOUNDARY_TOL,
+    Cage,
+    as_points,
+    boundary_distance,
+    check_inside,
+    make_cage,
+    project_onto_segments,
+    winding_numbers,
+)
 
 # The default resolution makes h about the median edge length / EDGE_CELLS,
 # within [MIN_RESOLUTION, MAX_RESOLUTION].
@@ -69,9 +78,6 @@ JITTER = 1e-6
 # Right-hand sides solved per block: SuperLU is fastest on narrow blocks,
 # and the nodal solution held at once stays small.
 SOLVE_BLOCK = 16
-# Points this close to the boundary (relative to the cage size) are on it;
-# the tolerance check_inside allows outside it.
-BOUNDARY_TOL = 1e-9
 # Rounds of boundary-segment splitting before giving up on conformity.
 MAX_SPLIT_ROUNDS = 40
 
@@ -318,9 +324,8 @@ class _Mesh:
         _, k = cKDTree(_xy(ends)).query(_xy(z))
         close = np.zeros(z.size, bool)
         for start in (k - 1, k):
-            a, b = ends[start], ends[(start + 1) % ends.size]
-            along = np.clip((np.conj(b - a) * (z - a)).real / np.abs(b - a) ** 2, 0.0, 1.0)
-            close |= np.abs(z - (a + along * (b - a))) <= BOUNDARY_TOL * self.cage.scale
+            _, foot = project_onto_segments(z, ends[start], ends[(start + 1) % ends.size])
+            close |= np.abs(z - foot) <= BOUNDARY_TOL * self.cage.scale
         return close
 
 
@@ -428,9 +433,8 @@ class _QuadraticElements:
         weights = np.empty((z.size, 2))
         for start in range(0, z.size, 4096):
             p = z[start:start + 4096, None]
-            along = np.clip((np.conj(cage.edges) * (p - cage.vertices)).real
-                            / np.abs(cage.edges) ** 2, 0.0, 1.0)
-            e = np.argmin(np.abs(p - (cage.vertices + along * cage.edges)), axis=1)
+            along, foot = project_onto_segments(p, cage.vertices, cage.vertices + cage.edges)
+            e = np.argmin(np.abs(p - foot), axis=1)
             s = along[np.arange(e.size), e]
             nodes[start:start + e.size] = vertex_node[np.stack([e, (e + 1) % cage.n], axis=1)]
             weights[start:start + e.size] = np.stack([1.0 - s, s], axis=1)

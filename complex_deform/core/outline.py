@@ -29,6 +29,7 @@ from .geometry import (
     boundary_distance,
     find_self_intersection,
     polygon_scale,
+    project_onto_segments,
     signed_area,
 )
 
@@ -209,9 +210,7 @@ def _odd_crossings(p, a, b):
 
 def _segment_distance(p, a, b):
     p = p[:, None]
-    edge = b - a
-    t = np.clip((np.conj(edge) * (p - a)).real / np.maximum(np.abs(edge) ** 2, 1e-300), 0.0, 1.0)
-    return np.abs(p - (a + t * edge)).min(axis=1)
+    return np.abs(p - project_onto_segments(p, a, b)[1]).min(axis=1)
 
 
 def region_area(loops: list[np.ndarray]) -> float:
