@@ -13,7 +13,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
-from .geometry import BOUNDARY_TOL, Cage, as_points, check_distinct, check_inside, make_cage, outside_error
+from .geometry import (
+    BOUNDARY_TOL,
+    Cage,
+    as_points,
+    check_distinct,
+    check_inside,
+    make_cage,
+    outside_error,
+    polygon_scale,
+)
 
 CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
 CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
@@ -215,8 +224,9 @@ def bind(
 
 
 def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
+    """Without a cage, tolerances are relative to the extent of the controls and points."""
     everything = np.concatenate([controls, z])
-    return float(np.hypot(np.ptp(everything.real), np.ptp(everything.imag))) if everything.size else 1.0
+    return polygon_scale(everything) if everything.size else 1.0
 
 
 def _no_params(method: str, params: dict, allowed=()):
