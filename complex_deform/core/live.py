@@ -15,6 +15,11 @@ import numpy as np
 from .binding import CallableDeformer, Deformer
 
 
+def is_linear(deformer: Deformer) -> bool:
+    """True for deformers that are one complex matrix product (plus a fixed offset)."""
+    return not isinstance(deformer, CallableDeformer) and np.iscomplexobj(deformer.matrix)
+
+
 class LiveDeformer:
     """Wraps a linear :class:`Deformer`; ``deform`` gives the same result, faster on small edits.
 
@@ -22,7 +27,7 @@ class LiveDeformer:
     """
 
     def __init__(self, deformer: Deformer, max_changed_fraction: float = 0.125, resync_every: int = 64):
-        if isinstance(deformer, CallableDeformer) or not np.iscomplexobj(deformer.matrix):
+        if not is_linear(deformer):
             raise ValueError("LiveDeformer: only complex matrix deformers are linear in complex targets")
         self.deformer = deformer
         self.max_changed = max(1, int(max_changed_fraction * deformer.matrix.shape[1]))
@@ -47,7 +52,9 @@ class LiveDeformer:
                 self._inputs = inputs
                 self.partial_updates += 1
                 return self._result.astype(matrix.dtype)
-        self._result = self.deformer.deform(targets, derivatives).astype(np.complex128)
+        self._result = (matrix @ inputs).astype(np.complex128)  # the wrapped deform, inputs checked once
+        if self.deformer.offset is not None:
+            self._result += self.deformer.offset
         self._inputs = inputs
         self.partial_updates = 0
         return self._result.astype(matrix.dtype)
@@ -55,6 +62,4 @@ class LiveDeformer:
 
 def live(deformer: Deformer):
     """``deformer`` wrapped in a :class:`LiveDeformer` where that is exact, else itself."""
-    if isinstance(deformer, CallableDeformer) or not np.iscomplexobj(deformer.matrix):
-        return deformer
-    return LiveDeformer(deformer)
+    return LiveDeformer(deformer) if is_linear(deformer) else deformer

@@ -27,14 +27,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from .cauchy_green import _chunk_rows
 from .geometry import COINCIDENT_TOL, as_points, check_distinct, polygon_scale
 
 KINDS = ("similarity", "affine")
 # A point this close to a control point (relative to the extent of the
 # control points and the points) is on it.
 SNAP_TOL = 1e-12
-# Rows per chunk: keeps each complex128 temporary near 16 MB.
-CHUNK_ENTRIES = 1 << 20
 
 
 def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0) -> np.ndarray:
@@ -222,6 +221,6 @@ def _check_not_collinear(controls: np.ndarray) -> None:
 
 
 def _row_chunks(m: int, width: int):
-    step = max(64, CHUNK_ENTRIES // max(width, 1))
+    step = _chunk_rows(width)
     for start in range(0, m, step):
         yield slice(start, min(start + step, m))
