@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # np.trapz is gone in NumPy 2, np.trapezoid new in 2.0
 
 from complex_deform.core import outline
 from complex_deform.core.geometry import boundary_distance, find_self_intersection, signed_area, winding_numbers
@@ -70,8 +71,8 @@ def test_traced_star_of_a_hard_mask_is_within_a_pixel():
     alpha = star_inside((np.mgrid[0:128, 0:128][1] + 0.5) + 1j * (np.mgrid[0:128, 0:128][0] + 0.5)).astype(float)
     (loop,) = outline.trace_alpha(alpha)
     assert hausdorff(loop, curve(star_points)) < 0.75  # staircase of a binary mask
-    exact_area = 0.5 * np.trapz(np.abs(star_points(np.linspace(0, 2 * np.pi, 20001)) - (64 + 64j)) ** 2,
-                                np.linspace(0, 2 * np.pi, 20001))
+    exact_area = 0.5 * trapezoid(np.abs(star_points(np.linspace(0, 2 * np.pi, 20001)) - (64 + 64j)) ** 2,
+                                   np.linspace(0, 2 * np.pi, 20001))
     assert signed_area(loop) == pytest.approx(exact_area, rel=5e-3)
 
 
