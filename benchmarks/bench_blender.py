@@ -182,3 +182,4 @@ def main():
 
 if __name__ == "__main__":
     main()
+    blender_env.leave()  # the exit status is ours on Blender 4.2/4.3 too

@@ -67,3 +67,5 @@ def main(argv=None) -> list[Path]:
 
 if __name__ == "__main__":
     main()
+    from tools import blender_env
+    blender_env.leave()  # the exit status is ours on Blender 4.2/4.3 too

@@ -9,6 +9,9 @@ imported, so a private folder must be chosen before that; the extension is
 then built from the source tree and installed from its zip, exactly as an
 artist's *Install from Disk* would (the source tree is never imported as the
 add-on).  ``tests/blender/conftest.py`` does the same for the tests.
+
+Scripts that import ``bpy`` end with ``blender_env.leave()`` (see there: the
+4.2/4.3 module crashes at exit).
 """
 
 from __future__ import annotations
@@ -62,3 +65,30 @@ def install_extension(zip_path: Path | None = None):
     if result != {"FINISHED"}:
         raise RuntimeError(f"installing {zip_path} failed: {result}")
     return importlib.import_module(EXTENSION_MODULE)
+
+
+def exit_crashes() -> bool:
+    """Whether this ``bpy`` crashes while the interpreter shuts down.
+
+    The 4.2 and 4.3 modules free Python-registered UI classes after Python has
+    shut down (``bpy_class_free`` <- ``~SpaceType`` <- exit handlers): SIGSEGV
+    at exit once any Panel was registered, after all output was complete, and
+    4.3 can hang there instead.  Fixed upstream in 4.4.
+    """
+    bpy = sys.modules.get("bpy")
+    return bpy is not None and bpy.app.version < (4, 4)
+
+
+def leave(code: int = 0) -> None:
+    """End the process with exit status ``code``.
+
+    Where the module crashes at exit, run the ``atexit`` handlers (temporary
+    folders), flush, and skip the interpreter's shutdown with ``os._exit``, so
+    the status is the script's own, not the crash's.  Elsewhere a normal exit.
+    """
+    if exit_crashes():
+        atexit._run_exitfuncs()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)

@@ -26,7 +26,7 @@ def extension_cli() -> Path:
     """``blender_ext.py`` inside the installed ``bpy`` wheel (found without importing bpy)."""
     spec = importlib.util.find_spec("bpy")
     if spec is None or not spec.submodule_search_locations:
-        sys.exit("build_extension: the bpy module is not installed in this Python (pip install bpy==5.0.1)")
+        sys.exit("build_extension: the bpy module is not installed in this Python (make build sets up .venv with it)")
     base = Path(next(iter(spec.submodule_search_locations)))
     found = sorted(base.glob("*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
     if not found:

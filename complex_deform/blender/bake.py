@@ -27,7 +27,7 @@ import numpy as np
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
 from .. import pointcache
-from . import evaluate, rest, runtime, scene_io
+from . import compat, evaluate, rest, runtime, scene_io
 from .scene_io import Fault
 
 CACHE_MODIFIER = "Complex Deform Cache"
@@ -136,7 +136,7 @@ def set_up_cache_modifier(obj, path: str, format: str, first_frame: int):
     modifier.frame_start, modifier.frame_scale = float(first_frame), 1.0
     # The cache holds Blender's own object-local axes: no conversion.
     modifier.forward_axis, modifier.up_axis = "POS_Y", "POS_Z"
-    modifier.flip_axis = (False, False, False)
+    compat.clear_mesh_cache_flips(modifier)
     modifier.vertex_group = ""
     return modifier
 
@@ -161,13 +161,7 @@ def add_frame_keys(obj, frames, samples) -> None:
 
 def _linear(id_data) -> None:
     """Linear interpolation on the baked keys' curves (the default Bézier would overshoot between frames)."""
-    animation = id_data.animation_data
-    try:
-        from bpy_extras.anim_utils import animdata_get_channelbag_for_assigned_slot
-
-        curves = animdata_get_channelbag_for_assigned_slot(animation).fcurves
-    except ImportError:  # Blender < 4.4: actions hold their curves directly
-        curves = animation.action.fcurves
+    curves = compat.action_fcurves(id_data.animation_data)
     for curve in curves:
         if curve.data_path.startswith(f'key_blocks["{KEY_PREFIX}'):
             for point in curve.keyframe_points:

@@ -5,8 +5,10 @@ is set when this file is imported (pytest imports it before the test modules
 of this folder); ``tests/core`` never sees bpy.
 """
 
+import os
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -18,6 +20,36 @@ sys.path.insert(0, str(ROOT))  # the source-tree core (the independent reference
 from tools import blender_env  # noqa: E402
 
 USER_RESOURCES = blender_env.use_private_user_folder(force=True)  # removed at exit
+_session = None
+
+
+def pytest_sessionstart(session):
+    global _session
+    _session = session
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """Leave with pytest's own exit status where the bpy module would crash at exit (4.2, 4.3).
+
+    Runs after every other plugin has finished (the summary is printed), so a
+    failed run still exits non-zero; see ``blender_env.exit_crashes``.
+    """
+    if blender_env.exit_crashes() and _session is not None:
+        blender_env.leave(int(_session.exitstatus))
+
+
+def run_blender_script(source: str, *args, env=None, timeout=300) -> subprocess.CompletedProcess:
+    """Run ``source`` in a fresh Python process (with ``tools`` importable); capture its output.
+
+    The script ends through ``blender_env.leave()``, so its exit status is its
+    own on every Blender version (4.2/4.3 crash at exit otherwise); an
+    exception still exits non-zero.
+    """
+    prelude = f"import sys\nsys.path.insert(0, {str(ROOT)!r})\nfrom tools import blender_env\n"
+    code = prelude + textwrap.dedent(source) + "\nblender_env.leave()\n"
+    return subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
+                          env=dict(os.environ, **(env or {})), timeout=timeout)
 
 
 def build_zip(out: Path) -> Path:
@@ -30,7 +62,9 @@ def build_zip(out: Path) -> Path:
 
 @pytest.fixture(scope="session")
 def extension_zip(tmp_path_factory):
-    return build_zip(tmp_path_factory.mktemp("dist"))
+    """The zip under test: ``COMPLEX_DEFORM_ZIP`` (one zip for every Blender in the matrix), else built now."""
+    given = os.environ.get("COMPLEX_DEFORM_ZIP")
+    return Path(given) if given else build_zip(tmp_path_factory.mktemp("dist"))
 
 
 @pytest.fixture(scope="session")

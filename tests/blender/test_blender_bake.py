@@ -9,10 +9,7 @@ shape keys must show the same vertices.
 
 import json
 import os
-import subprocess
-import sys
 import tempfile
-import textwrap
 
 import bpy
 import numpy as np
@@ -20,6 +17,7 @@ import pytest
 from mathutils import Vector
 
 import blender_scene as bs
+from conftest import run_blender_script
 from complex_deform import pointcache
 
 FRAMES = (1, 2, 3, 4)
@@ -85,8 +83,7 @@ def test_pc2_bake_plays_back_without_the_extension(scene, tmp_path):
 
     bpy.ops.wm.save_mainfile()
     # A fresh Blender whose user folder has no extension at all.
-    script = tmp_path / "play.py"
-    script.write_text(textwrap.dedent("""
+    result = run_blender_script("""
         import json, sys
         import bpy
         bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
@@ -97,10 +94,7 @@ def test_pc2_bake_plays_back_without_the_extension(scene, tmp_path):
             mesh = plane.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
             out[frame] = [v.co[:] for v in mesh.vertices]
         print("RESULT" + json.dumps(out))
-    """))
-    env = dict(os.environ, BLENDER_USER_RESOURCES=tempfile.mkdtemp(dir=tmp_path))
-    result = subprocess.run([sys.executable, str(script), str(blend)], capture_output=True, text=True,
-                            env=env, timeout=300)
+    """, blend, env={"BLENDER_USER_RESOURCES": tempfile.mkdtemp(dir=tmp_path)})
     assert result.returncode == 0, result.stderr[-2000:]
     out = json.loads(next(l for l in result.stdout.splitlines() if l.startswith("RESULT"))[len("RESULT"):])
     assert out.pop("extension") is False

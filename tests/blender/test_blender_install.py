@@ -1,7 +1,9 @@
-"""Item 10: the zip builds from one command, validates, installs and enables; handlers register once."""
+"""The zip builds from one command, validates, installs and enables on every Blender in the matrix;
+handlers register once."""
 
 import subprocess
 import sys
+import tomllib
 import zipfile
 
 import bpy  # first: it puts Blender's script modules (addon_utils) on sys.path
@@ -55,3 +57,22 @@ def test_handlers_registered_once_across_enable_disable(ext, scene):
     assert _our_handlers() == dict.fromkeys(_our_handlers(), 1)
     bpy.ops.wm.read_homefile(use_empty=True)  # persistent across loads
     assert _our_handlers() == dict.fromkeys(_our_handlers(), 1)
+
+
+def _version(text: str) -> tuple[int, ...]:
+    return tuple(int(part) for part in text.split("."))
+
+
+def test_manifest_minimum_is_the_oldest_blender_in_the_matrix(extension_zip):
+    """Every version the matrix runs has requirements/blender-X.Y.txt pinning its bpy exactly."""
+    with zipfile.ZipFile(extension_zip) as archive:
+        minimum = _version(tomllib.loads(archive.read("blender_manifest.toml").decode())["blender_version_min"])
+    pinned = {}
+    for path in (ROOT / "requirements").glob("blender-*.txt"):
+        (line,) = [l for l in path.read_text().splitlines() if l.startswith("bpy==")]
+        pinned[_version(path.stem.removeprefix("blender-"))] = _version(line.removeprefix("bpy=="))
+    oldest = min(pinned)
+    assert minimum == oldest + (0,), (minimum, sorted(pinned))
+    assert bpy.app.version[:2] in pinned, f"Blender {bpy.app.version} is not in the matrix"
+    assert bpy.app.version == pinned[bpy.app.version[:2]]  # the pinned release is the one running
+    assert bpy.app.version >= minimum

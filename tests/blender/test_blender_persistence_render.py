@@ -2,9 +2,6 @@
 in a fresh process without rebinding."""
 
 import json
-import os
-import subprocess
-import sys
 import textwrap
 
 import bpy
@@ -12,6 +9,7 @@ import numpy as np
 from mathutils import Vector
 
 import blender_scene as bs
+from conftest import run_blender_script
 
 
 def _animated_scene(scene):
@@ -92,10 +90,7 @@ def test_saved_file_deforms_identically_in_a_fresh_process(scene, tmp_path):
     bind_id = plane.complex_deform["cd_bind_id"]
     path = tmp_path / "saved.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
-    script = tmp_path / "reopen.py"
-    script.write_text(FRESH_PROCESS)
-    result = subprocess.run([sys.executable, str(script), str(path)], capture_output=True, text=True,
-                            env=dict(os.environ), timeout=300)
+    result = run_blender_script(FRESH_PROCESS, path)
     assert result.returncode == 0, result.stderr[-2000:]
     line = next(l for l in result.stdout.splitlines() if l.startswith("RESULT"))
     out = json.loads(line[len("RESULT"):])

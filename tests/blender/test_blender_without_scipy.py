@@ -2,18 +2,13 @@
 deforms there, and the one that needs SciPy (Harmonic) is not listed."""
 
 import json
-import os
-import subprocess
-import sys
 import textwrap
 
-from conftest import ROOT
+from conftest import run_blender_script
 
 SCRIPT = textwrap.dedent("""
     import json, sys
     sys.modules["scipy"] = None  # as in a stock Blender: "import scipy" fails
-    sys.path.insert(0, {root!r})
-    from tools import blender_env
     blender_env.use_private_user_folder(force=True)
     ext = blender_env.install_extension({zip!r})
     import bpy
@@ -56,9 +51,8 @@ SCRIPT = textwrap.dedent("""
 
 
 def test_every_listed_method_works_without_scipy(extension_zip, tmp_path):
-    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "user"))
-    run = subprocess.run([sys.executable, "-c", SCRIPT.format(root=str(ROOT), zip=str(extension_zip))],
-                         capture_output=True, text=True, env=env, timeout=300)
+    run = run_blender_script(SCRIPT.format(zip=str(extension_zip)),
+                             env={"BLENDER_USER_RESOURCES": str(tmp_path / "user")})
     assert run.returncode == 0, run.stdout + run.stderr
     assert "Traceback" not in run.stdout + run.stderr
     result = json.loads(run.stdout.split("RESULT ", 1)[1])
