@@ -1,0 +1,251 @@
+"""Frame cost against Blender's Mesh Deform, interleaved in one process, over sizes an artist meets.
+
+    .venv/bin/python benchmarks/bench_frames.py [--frames 40] [--only artist,paper,planes,sizes]
+
+Each row builds one scene holding both contenders: our plane(s) bound to a
+cage curve or to control empties, and a twin plane with a Mesh Deform
+modifier bound (precision 5) to the cage's evaluated outline extruded into a
+prism.  Frames alternate: move our inputs and let the depsgraph evaluate
+(our handler reads, deforms and writes inside it), then move the prism's
+points and evaluate.  "playback": every cage point or empty moves;
+"edit": one of them moves (an artist dragging).  Medians of ``--frames``
+frames per contender; ratio = Mesh Deform's median / ours (above 1: we are
+faster).  Groups of rows:
+
+- artist: what Add Cage gives (4096 vertices, 24-point cage, 6 controls), every method;
+- paper:  12321 vertices, 272-point cage, 26 controls, every method;
+- planes: 1, 10 and 20 planes of 4096 vertices sharing one cage and one Controls collection;
+- sizes:  1k to 250k vertices, 24/72/272-point Poly and Bézier cages (Cauchy-Green, P2P).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from tools import blender_env  # noqa: E402
+
+blender_env.use_private_user_folder(force=True)  # before the first import of bpy
+
+import bpy  # noqa: E402
+import numpy as np  # noqa: E402
+
+PLANE_SIZE = 2.6
+GRID_SIDE = {1024: 31, 4096: 63, 12321: 110, 50176: 223, 250000: 499}  # vertices: x_subdivisions
+
+
+@dataclass
+class Case:
+    group: str
+    method: str
+    vertices: int
+    cage_points: int
+    cage_type: str = "POLY"  # or "BEZIER"
+    controls: int = 6
+    planes: int = 1
+
+
+def cage_outline(n: int, radius: float = 2.4) -> np.ndarray:
+    t = 2 * np.pi * np.arange(n) / n
+    r = radius * (1 + 0.08 * np.sin(5 * t))  # wobbly, around the plane
+    return np.column_stack([r * np.cos(t), r * np.sin(t)])
+
+
+def make_plane(vertices: int, name: str, x: float = 0.0):
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=GRID_SIDE[vertices], y_subdivisions=GRID_SIDE[vertices],
+                                    size=PLANE_SIZE, location=(x, 0, 0))
+    obj = bpy.context.object
+    obj.name = name
+    assert len(obj.data.vertices) == vertices, len(obj.data.vertices)
+    return obj
+
+
+def make_cage(points: np.ndarray, kind: str):
+    curve = bpy.data.curves.new("Cage", "CURVE")
+    spline = curve.splines.new(kind)
+    n = len(points)
+    if kind == "POLY":
+        spline.points.add(n - 1)
+        spline.points.foreach_set("co", np.column_stack([points, np.zeros(n), np.ones(n)]).ravel())
+    else:
+        spline.bezier_points.add(n - 1)
+        co = np.column_stack([points, np.zeros(n)])
+        tangent = np.roll(co, -1, axis=0) - np.roll(co, 1, axis=0)
+        spline.bezier_points.foreach_set("co", co.ravel())
+        spline.bezier_points.foreach_set("handle_left", (co - tangent / 6).ravel())
+        spline.bezier_points.foreach_set("handle_right", (co + tangent / 6).ravel())
+    spline.use_cyclic_u = True
+    obj = bpy.data.objects.new("Cage", curve)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def evaluated_outline(cage) -> np.ndarray:
+    mesh = cage.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
+    co = np.array([v.co[:2] for v in mesh.vertices])
+    cage.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh_clear()
+    return co
+
+
+def make_prism(points: np.ndarray, x: float, half_height: float = 0.5):
+    n = len(points)
+    verts = [(px + x, py, -half_height) for px, py in points] + [(px + x, py, half_height) for px, py in points]
+    sides = [(i, (i + 1) % n, n + (i + 1) % n, n + i) for i in range(n)]
+    mesh = bpy.data.meshes.new("Prism")
+    mesh.from_pydata(verts, [], sides + [tuple(reversed(range(n))), tuple(range(n, 2 * n))])
+    obj = bpy.data.objects.new("Prism", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+def make_controls(count: int):
+    collection = bpy.data.collections.new("Controls")
+    bpy.context.scene.collection.children.link(collection)
+    rng = np.random.default_rng(1)
+    empties = []
+    for index in range(count):
+        angle, radius = 2 * np.pi * index / count, 0.6 + 0.5 * rng.random()
+        empty = bpy.data.objects.new(f"E{index:02d}", None)
+        empty.location = (radius * np.cos(angle), radius * np.sin(angle), 0)
+        collection.objects.link(empty)
+        empties.append(empty)
+    return collection, empties
+
+
+def is_control_method(method: str) -> bool:
+    return method.startswith(("P2P", "MLS"))
+
+
+def build(case: Case):
+    """Our planes and the Mesh Deform twin in one empty scene; returns the two movers."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    cage = make_cage(cage_outline(case.cage_points), case.cage_type)
+    collection, empties = make_controls(case.controls)
+    for index in range(case.planes):
+        plane = make_plane(case.vertices, f"Plane{index:02d}")
+        bpy.context.view_layer.objects.active = plane
+        settings = plane.complex_deform
+        settings.cage, settings.controls, settings.method = cage, collection, case.method
+        assert bpy.ops.complex_deform.bind() == {"FINISHED"}, settings.last_error
+    twin_x = 10.0  # far from our cage: Mesh Deform's plane is not inside it
+    twin = make_plane(case.vertices, "MeshDeformPlane", twin_x)
+    prism = make_prism(evaluated_outline(cage), twin_x)
+    modifier = twin.modifiers.new("MeshDeform", "MESH_DEFORM")
+    modifier.object, modifier.precision = prism, 5
+    bpy.context.view_layer.objects.active = twin
+    bpy.ops.object.meshdeform_bind(modifier=modifier.name)
+    bpy.context.view_layer.update()
+    assert modifier.is_bound
+
+    if is_control_method(case.method):
+        ours_points = [e.location for e in empties]
+
+        def ours_tag():
+            pass
+    else:
+        spline = cage.data.splines[0]
+        ours_points = [p.co for p in (spline.points if case.cage_type == "POLY" else spline.bezier_points)]
+
+        def ours_tag():
+            cage.data.update_tag()
+
+    prism_vertices = prism.data.vertices
+
+    def move_ours(step: int, all_of_them: bool):
+        dx = 0.01 if step % 2 else -0.01
+        for point in (ours_points if all_of_them else ours_points[step % len(ours_points):][:1]):
+            point.x += dx
+        ours_tag()
+
+    def move_prism(step: int, all_of_them: bool):
+        dx = 0.01 if step % 2 else -0.01
+        if all_of_them:
+            co = np.empty(len(prism_vertices) * 3)
+            prism_vertices.foreach_get("co", co)
+            co[0::3] += dx
+            prism_vertices.foreach_set("co", co)
+        else:
+            prism_vertices[step % len(prism_vertices)].co.x += dx
+        prism.data.update_tag()
+
+    return move_ours, move_prism
+
+
+def timed_update() -> float:
+    started = time.perf_counter()
+    bpy.context.view_layer.update()
+    return time.perf_counter() - started
+
+
+def measure(case: Case, frames: int) -> dict:
+    move_ours, move_prism = build(case)
+    result = {}
+    for kind, all_of_them in (("playback", True), ("edit", False)):
+        ours, theirs = [], []
+        for step in range(frames + 2):  # two warm-up frames
+            move_ours(step, all_of_them)
+            t_ours = timed_update()
+            move_prism(step, all_of_them)
+            t_theirs = timed_update()
+            if step >= 2:
+                ours.append(t_ours)
+                theirs.append(t_theirs)
+        result[kind] = (1e3 * statistics.median(ours), 1e3 * statistics.median(theirs))
+    errors = [o.complex_deform.last_error for o in bpy.data.objects if o.type == "MESH"
+              and o.complex_deform.is_bound and o.complex_deform.last_error]
+    assert not errors, errors
+    return result
+
+
+def methods() -> list[str]:
+    settings = bpy.types.Object.bl_rna.properties["complex_deform"].fixed_type
+    return [item.identifier for item in settings.properties["method"].enum_items]
+
+
+def cases(groups: set[str]) -> list[Case]:
+    rows = []
+    if "artist" in groups:
+        rows += [Case("artist", m, 4096, 24, controls=6) for m in methods()]
+    if "paper" in groups:
+        rows += [Case("paper", m, 12321, 272, controls=26) for m in methods() if m != "HARMONIC"]
+    if "planes" in groups:
+        rows += [Case("planes", m, 4096, 24, controls=6, planes=p) for m in ("P2P", "CAUCHY_GREEN")
+                 for p in (1, 10, 20)]
+    if "sizes" in groups:
+        for vertices in GRID_SIDE:
+            for points in (24, 72, 272):
+                for kind in ("POLY", "BEZIER"):
+                    if vertices == 250000 and (points != 24 or kind != "POLY"):
+                        continue  # Mesh Deform's bind alone takes minutes there
+                    rows += [Case("sizes", m, vertices, points, kind, controls=6) for m in ("CAUCHY_GREEN", "P2P")]
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=40)
+    parser.add_argument("--only", default="artist,paper,planes,sizes", help="comma-separated groups")
+    args = parser.parse_args()
+    blender_env.install_extension()
+    print(f"Blender {bpy.app.version_string}; medians of {args.frames} interleaved frames; "
+          "ratio = Mesh Deform / ours")
+    print(f"{'group':<7}{'method':<15}{'verts':>7}{'cage':>11}{'ctl':>4}{'planes':>7}"
+          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}")
+    for case in cases(set(args.only.split(","))):
+        (play, md_play), (edit, md_edit) = measure(case, args.frames).values()
+        cage = f"{case.cage_points} {case.cage_type.lower()}"
+        print(f"{case.group:<7}{case.method:<15}{case.vertices:>7}{cage:>11}{case.controls:>4}{case.planes:>7}"
+              f"{play:>9.3f}{md_play:>8.3f}{md_play / play:>7.2f}{edit:>9.3f}{md_edit:>8.3f}{md_edit / edit:>7.2f}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
+    blender_env.leave()  # the exit status is ours on Blender 4.2/4.3 too
