@@ -16,6 +16,9 @@ class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
         obj = context.object
         settings = obj.complex_deform
         layout.prop(settings, "show_distortion")
+        if settings.show_distortion:
+            draw_distortion_legend(layout.column(align=True), settings.distortion_range)
+            layout.prop(settings, "distortion_range")
 
         col = layout.column(align=True)
         col.enabled = settings.is_bound
@@ -29,6 +32,15 @@ class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
             col.label(text=f"Cache: {cache.filepath}", icon="FILE_CACHE")
 
         layout.operator("complex_deform.export_image", icon="IMAGE_DATA")
+
+
+def draw_distortion_legend(col, range_: float) -> None:
+    """What the overlay's colours mean (Viewport Shading > Color > Attribute shows them)."""
+    top = 1.0 + range_
+    col.label(text=f"Blue: shrinks to 1/{top:.2f} or less", icon="TRIA_DOWN")
+    col.label(text="White: keeps its size", icon="RADIOBUT_OFF")
+    col.label(text=f"Red: grows to {top:.2f}x or more", icon="TRIA_UP")
+    col.label(text="Green: folded (flipped or collapsed)", icon="ERROR")
 
 
 classes = (OBJECT_PT_complex_deform_output,)

@@ -3,37 +3,31 @@
 With ``show_distortion`` on, every deformation write also writes two POINT
 attributes on the mesh:
 
-- ``complex_deform_distortion`` (FLOAT_COLOR): a diverging ramp on
-  ``log2 |g'|``: blue where the map shrinks, white where it keeps the size,
-  red where it grows, saturating at a factor of 4; folds in green.  Show it
-  with Viewport Shading > Color > Attribute.
+- ``complex_deform_distortion`` (FLOAT_COLOR): a diverging ramp on the log of
+  the local scale: blue where the map shrinks, white where it keeps the size,
+  red where it grows, saturating at ``1 ± distortion_range`` (30 % by
+  default); folds in green.  Show it with Viewport Shading > Color > Attribute.
 - ``complex_deform_scale`` (FLOAT): the local scale itself, for shaders and
   Geometry Nodes.
 
 The scale is a length ratio in the binding's plane.  For the conformal
-methods (Cauchy-Green, Szegő, Point to Point) it is ``|g'|`` at each vertex
-from the derivative coordinates (``core.bind(..., derivative=True)``: one
-more matrix-vector product per frame, its deformer cached beside the map's).
-The other methods (MLS, mean value, harmonic) are not holomorphic and have
-no single scale: they fall back to the square root of the area ratio
-(deformed / rest) of the triangles around each vertex, averaged.
-
-A vertex is flagged as a fold where ``|g'|`` is below ``FOLD_SCALE`` or a
-triangle around it flipped orientation in the plane (every method).
+methods it is ``|g'|`` at each vertex from the derivative coordinates
+(``core.bind(..., derivative=True)``: one more matrix-vector product per
+frame, its deformer cached beside the map's); the others fall back to the
+triangles' area ratios.  The mathematics is ``core.distortion``'s; this
+module reads the mesh and writes the attributes.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..core import distortion
 from ..core.binding import DERIVATIVE_METHODS
 from . import runtime
 
 COLOR_ATTRIBUTE = "complex_deform_distortion"
 SCALE_ATTRIBUTE = "complex_deform_scale"
-FOLD_SCALE = 0.05  # |g'| below this (a 20-fold shrink) counts as a fold
-SATURATION = 2.0  # log2 of the scale at which the ramp is fully red (4x) or blue (1/4)
-FOLD_COLOR = (0.0, 1.0, 0.0, 1.0)
 
 # Triangles and their rest areas per bind id (a bind never changes its topology).
 CACHED_MESHES = 16
@@ -56,15 +50,11 @@ def refresh(obj, item, key, targets=None, derivatives=None, moved=None) -> None:
     else:
         scale = None
     triangles, rest_areas = triangles_of(obj.data, item.bind_id, rest_xy)
-    areas = signed_areas(moved, triangles)
-    flipped = np.sign(areas) != np.sign(rest_areas)
+    areas = distortion.signed_areas(moved, triangles)
     if scale is None:
-        ratio = np.abs(areas) / np.where(rest_areas == 0, 1, np.abs(rest_areas))
-        scale = per_vertex(np.sqrt(ratio), triangles, rest_xy.size)
-    folded = scale < FOLD_SCALE
-    if flipped.any():  # rare: skip the scatter on ordinary frames
-        folded |= per_vertex(flipped, triangles, rest_xy.size) > 0
-    write(obj.data, scale, colors(scale, folded))
+        scale = distortion.area_scale(rest_areas, areas, triangles, rest_xy.size)
+    folded = distortion.folds(scale, rest_areas, areas, triangles)
+    write(obj.data, scale, distortion.colors(scale, folded, obj.complex_deform.distortion_range))
 
 
 def triangles_of(mesh, bind_id: str, rest_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,37 +65,11 @@ def triangles_of(mesh, bind_id: str, rest_xy: np.ndarray) -> tuple[np.ndarray, n
         flat = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
         mesh.loop_triangles.foreach_get("vertices", flat)
         triangles = flat.reshape(-1, 3)
-        found = triangles, signed_areas(rest_xy, triangles)
+        found = triangles, distortion.signed_areas(rest_xy, triangles)
         while len(_triangles) >= CACHED_MESHES:
             _triangles.pop(next(iter(_triangles)))
         _triangles[bind_id] = found
     return found
-
-
-def signed_areas(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """Twice the signed area of each triangle of complex ``points`` (positive: counter-clockwise)."""
-    a, b, c = (points[triangles[:, k]] for k in range(3))
-    return ((b - a).conjugate() * (c - a)).imag
-
-
-def per_vertex(values: np.ndarray, triangles: np.ndarray, count: int) -> np.ndarray:
-    """Mean over the triangles around each vertex of a per-triangle value (0 for loose vertices)."""
-    index = triangles.ravel()
-    weights = np.repeat(np.asarray(values, np.float64), 3)
-    total = np.bincount(index, weights, minlength=count)
-    return total / np.maximum(np.bincount(index, minlength=count), 1)
-
-
-def colors(scale: np.ndarray, folded: np.ndarray) -> np.ndarray:
-    """RGBA ``(m, 4)``: white at scale 1, towards red (grow) or blue (shrink) on log2, green at folds."""
-    t = np.clip(np.log2(np.maximum(scale, 1e-30)) / SATURATION, -1.0, 1.0)
-    grow, shrink = np.maximum(t, 0.0), np.maximum(-t, 0.0)
-    rgba = np.ones((scale.size, 4), np.float32)
-    rgba[:, 0] = 1.0 - shrink
-    rgba[:, 1] = 1.0 - grow - shrink
-    rgba[:, 2] = 1.0 - grow
-    rgba[folded] = FOLD_COLOR
-    return rgba
 
 
 def write(mesh, scale: np.ndarray, rgba: np.ndarray) -> None:

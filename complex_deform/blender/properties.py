@@ -11,6 +11,7 @@ import importlib.util
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+from ..core import distortion
 from ..core.p2p import DEFAULT_SMOOTHNESS
 from . import overlay, rest, runtime
 
@@ -80,6 +81,12 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         name="Show Distortion", default=False, update=overlay.toggled,
         description="Write the map's local scale as the color attribute 'complex_deform_distortion' "
         "(blue shrinks, white keeps, red grows; green marks folds) on every update",
+    )
+    distortion_range: FloatProperty(
+        name="Range", default=distortion.DEFAULT_RANGE, min=0.01, soft_max=3.0,
+        update=overlay.toggled,
+        description="Show Distortion: the scale change at which the colour is fully red (1 + Range) or "
+        "fully blue (1 / (1 + Range)); 0.3 shows 30 % changes, 3 shows up to 4x",
     )
 
     # Read-only status.

@@ -112,11 +112,14 @@ def test_colour_ramp_is_white_at_one_red_when_growing_blue_when_shrinking(scene)
     scale, rgba = _scale(plane), _colors(plane)
     grow, shrink = scale > 1.01, scale < 0.99
     assert grow.any() and shrink.any()
-    t = np.clip(np.log2(scale) / 2, -1, 1)  # saturating at 4x and 1/4, as documented
-    np.testing.assert_allclose(rgba[grow], np.column_stack([np.ones(grow.sum()), 1 - t[grow], 1 - t[grow],
-                                                           np.ones(grow.sum())]), atol=1e-5)
-    np.testing.assert_allclose(rgba[shrink, 2], 1.0)
-    np.testing.assert_allclose(rgba[shrink, 0], 1 + t[shrink], atol=1e-5)
+    for range_ in (0.3, 3.0):  # the default (saturating at 1.3x and 1/1.3x), and 4x and 1/4
+        plane.complex_deform.distortion_range = range_
+        rgba = _colors(plane)
+        t = np.clip(np.log(scale) / np.log(1 + range_), -1, 1)
+        np.testing.assert_allclose(rgba[grow], np.column_stack([np.ones(grow.sum()), 1 - t[grow], 1 - t[grow],
+                                                               np.ones(grow.sum())]), atol=1e-5)
+        np.testing.assert_allclose(rgba[shrink, 2], 1.0)
+        np.testing.assert_allclose(rgba[shrink, 0], 1 + t[shrink], atol=1e-5)
 
 
 def _green(obj):
