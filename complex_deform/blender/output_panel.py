@@ -3,7 +3,7 @@
 import bpy
 
 from .bake import CACHE_MODIFIER, FORMAT_ITEMS
-from .panels import MeshObjectPanel
+from .panels import MeshObjectPanel, sidebar_twin
 
 
 class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
@@ -43,7 +43,7 @@ def draw_distortion_legend(col, range_: float) -> None:
     col.label(text="Green: folded (flipped or collapsed)", icon="ERROR")
 
 
-classes = (OBJECT_PT_complex_deform_output,)
+classes = (OBJECT_PT_complex_deform_output, sidebar_twin(OBJECT_PT_complex_deform_output))
 
 
 register, unregister = bpy.utils.register_classes_factory(classes)

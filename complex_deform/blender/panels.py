@@ -1,4 +1,5 @@
-"""The Complex Deform panel in Object properties: settings, Bind/Unbind/Rebind, status."""
+"""The Complex Deform panel, in Object properties and in the 3D viewport's sidebar: settings,
+Bind/Unbind/Rebind, status."""
 
 import bpy
 
@@ -16,6 +17,24 @@ class MeshObjectPanel:
     def poll(cls, context):
         obj = context.object
         return obj is not None and obj.type == "MESH"
+
+
+SIDEBAR_TAB = "Complex Deform"
+
+
+def sidebar_twin(panel):
+    """The same panel (the same draw code) in the 3D viewport's sidebar, in the Complex Deform tab.
+
+    A sibling class with the panel's own attributes, not a subclass: Blender's
+    registration writes to a registered class and would reach its subclasses.
+    """
+    name = panel.__name__.replace("OBJECT_PT_", "VIEW3D_PT_", 1)
+    attributes = {key: value for key, value in vars(panel).items() if key not in ("__dict__", "__weakref__")}
+    attributes.update(bl_idname=name, bl_space_type="VIEW_3D", bl_region_type="UI", bl_context="",
+                      bl_category=SIDEBAR_TAB)
+    if getattr(panel, "bl_parent_id", ""):
+        attributes["bl_parent_id"] = panel.bl_parent_id.replace("OBJECT_PT_", "VIEW3D_PT_", 1)
+    return type(name, panel.__bases__, attributes)
 
 
 class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
@@ -70,7 +89,7 @@ def _wrap(text, width):
         yield line
 
 
-classes = (OBJECT_PT_complex_deform,)
+classes = (OBJECT_PT_complex_deform, sidebar_twin(OBJECT_PT_complex_deform))
 
 
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -16,8 +16,8 @@ from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, St
 from mathutils import Vector
 
 from ..core import outline
-from . import image_plane, rest, scene_io
-from .panels import MeshObjectPanel
+from . import image_plane, pins, rest, scene_io
+from .panels import MeshObjectPanel, sidebar_twin
 from .evaluate import artist_message
 
 
@@ -206,7 +206,7 @@ class COMPLEX_DEFORM_OT_add_control(bpy.types.Operator):
         ("CURSOR", "3D Cursor", "One empty at the 3D cursor"),
         ("SELECTED", "Selected Vertices", "One empty at each selected vertex of the plane"),
     ])
-    display_size: FloatProperty(name="Display Size", default=0.03, min=1e-4, soft_max=0.2,
+    display_size: FloatProperty(name="Display Size", default=pins.DISPLAY_SIZE, min=1e-4, soft_max=0.2,
                                 description="Empty size as a fraction of the plane's size")
 
     def execute(self, context):
@@ -221,15 +221,9 @@ class COMPLEX_DEFORM_OT_add_control(bpy.types.Operator):
                 self.report({"ERROR"}, f"Cannot add controls: no vertex of '{obj.name}' is selected "
                                        "(select some in Edit Mode, or add at the 3D cursor)")
                 return {"CANCELLED"}
-        settings = obj.complex_deform
-        collection = settings.controls
-        if collection is None:
-            collection = bpy.data.collections.new(f"{obj.name} Controls")
-            context.scene.collection.children.link(collection)
-            settings.controls = collection
-        size = self.display_size * max(max(obj.dimensions), 1e-6)
-        made = [_control_empty(obj.name, collection, location, size) for location in locations]
-        note = "; Rebind to use them" if rest.is_bound(settings) else ""
+        collection = pins.controls_of(obj, context.scene)
+        made = [pins.new_control(obj, collection, location, self.display_size) for location in locations]
+        note = "; Rebind to use them" if rest.is_bound(obj.complex_deform) else ""
         self.report({"WARNING" if note else "INFO"},
                     f"Added {len(made)} control(s) to '{collection.name}'{note}")
         return {"FINISHED"}
@@ -241,21 +235,6 @@ def _selected_vertices(obj) -> list:
     mesh.vertices.foreach_get("select", selected)
     world = scene_io.transform(scene_io.as_array(obj.matrix_world), _local_positions(mesh)[selected])
     return [Vector(p) for p in world]
-
-
-def _control_empty(plane_name: str, collection, location, size: float):
-    # Controls are ordered by name: numbered names keep the order they were added in.
-    number = len(collection.all_objects) + 1
-    while f"{plane_name} Control {number:02d}" in bpy.data.objects:
-        number += 1
-    empty = bpy.data.objects.new(f"{plane_name} Control {number:02d}", None)
-    empty.empty_display_type = "SPHERE"
-    empty.empty_display_size = size
-    empty.show_name = True
-    empty.show_in_front = True
-    empty.location = location
-    collection.objects.link(empty)
-    return empty
 
 
 # --- UI -----------------------------------------------------------------------
@@ -286,7 +265,7 @@ def _add_menu_entry(self, _context):
 
 
 classes = (COMPLEX_DEFORM_OT_image_to_plane, COMPLEX_DEFORM_OT_add_cage, COMPLEX_DEFORM_OT_add_control,
-           OBJECT_PT_complex_deform_setup)
+           OBJECT_PT_complex_deform_setup, sidebar_twin(OBJECT_PT_complex_deform_setup))
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
 
 
