@@ -140,7 +140,7 @@ def bind(obj, depsgraph) -> rest.Rest:
     data, deformer = capture(obj, depsgraph)
     settings = obj.complex_deform
     was_bound = rest.is_bound(settings)
-    data.bind_id = rest.store(settings, data)
+    data.bind_id = rest.store(settings, data, scene_io.control_empties(settings.controls))
     if was_bound:  # show the rest shape: the current cage and controls are the new rest
         scene_io.restore_positions(obj.data, data.positions, data.keys)
     item = runtime.entry(obj.name, data.bind_id)
@@ -209,17 +209,29 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
         return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
-    empties = scene_io.control_empties(settings.controls)
-    names = [e.name for e in empties]
-    if names != data.control_names:
-        missing = sorted(set(data.control_names) - set(names)) or sorted(set(names) - set(data.control_names))
-        raise Fault(f"the control empties changed since bind ({', '.join(missing) or 'order'} "
-                    "renamed, removed or added): Rebind")
+    empties = _bound_empties(settings, data)
     locations, matrices = scene_io.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
     if method == "P2P" and live.use_control_rotation:
         derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
     return targets, derivatives
+
+
+def _bound_empties(settings, data: rest.Rest) -> list:
+    """The control empties as bound (matched by pointer: renames change nothing), or a Fault that says
+    which were removed from Controls or added to it since."""
+    import bpy
+
+    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
+    now = scene_io.control_empties(settings.controls)
+    removed = [name for empty, name in zip(empties, data.control_names) if empty is None or empty not in now]
+    added = [empty.name for empty in now if empty not in empties]
+    if removed or added:
+        change = "; ".join(part for part in (
+            f"{', '.join(removed)} deleted or taken out of Controls" if removed else "",
+            f"{', '.join(added)} added to Controls" if added else "") if part)
+        raise Fault(f"the control empties changed since bind ({change}): Rebind")
+    return empties
 
 
 def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
@@ -402,14 +414,23 @@ def update_scene(depsgraph, changed: set[int] | None = None) -> int:
 
     scene_objects = depsgraph.scene.objects
     written = 0
-    for name in sorted(runtime.bound_names(bpy.data.objects)):
-        obj = bpy.data.objects.get(name)
-        if obj is None or obj.type != "MESH" or not rest.is_bound(obj.complex_deform):
-            runtime.invalidate_registry()  # renamed, deleted or unbound: rescan next time
-            continue
-        if scene_objects.get(name) is None:
+    for obj in _bound_objects(bpy.data.objects):
+        if scene_objects.get(obj.name) is None:
             continue
         if changed is not None and not (changed & inputs_of(obj)):
             continue
         written += update(obj, depsgraph)
     return written
+
+
+def _bound_objects(objects) -> list:
+    """The bound meshes, by the registry; rescanned when a name in it is gone (renamed, deleted, unbound)."""
+    def lookup():
+        found = [objects.get(name) for name in sorted(runtime.bound_names(objects))]
+        return [o for o in found if o is not None and o.type == "MESH" and rest.is_bound(o.complex_deform)], found
+
+    bound, found = lookup()
+    if len(bound) < len(found):
+        runtime.invalidate_registry()
+        bound, _ = lookup()
+    return bound

@@ -9,7 +9,7 @@ scene (a write from a depsgraph handler would trigger another update).
 import importlib.util
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..core import distortion
 from ..core.p2p import DEFAULT_SMOOTHNESS
@@ -46,6 +46,12 @@ def _refresh(settings, context):
 
 def _matrix_size(self):
     return runtime.matrix_description(self.id_data.name, rest.counts(self))
+
+
+class ComplexDeformControl(bpy.types.PropertyGroup):
+    """One control empty as it was bound: a pointer, so renaming the empty changes nothing."""
+
+    object: PointerProperty(name="Empty", type=bpy.types.Object)
 
 
 class ComplexDeformSettings(bpy.types.PropertyGroup):
@@ -89,6 +95,11 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         "fully blue (1 / (1 + Range)); 0.3 shows 30 % changes, 3 shows up to 4x",
     )
 
+    bound_controls: CollectionProperty(
+        type=ComplexDeformControl, options={"HIDDEN"},
+        description="The control empties in the order they were bound (kept by Bind, read every frame)",
+    )
+
     # Read-only status.
     is_bound: BoolProperty(name="Bound", get=lambda self: rest.is_bound(self))
     vertex_count: IntProperty(name="Vertices", get=lambda self: rest.counts(self)[0])
@@ -99,7 +110,7 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
     last_error: StringProperty(name="Last Error", get=lambda self: runtime.status(self.id_data.name))
 
 
-classes = (ComplexDeformSettings,)
+classes = (ComplexDeformControl, ComplexDeformSettings)
 
 
 def register():

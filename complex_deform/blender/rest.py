@@ -67,8 +67,8 @@ def _flat_xy(values: np.ndarray) -> np.ndarray:
     return np.stack([values.real, values.imag], axis=1).ravel().astype(np.float64)
 
 
-def store(settings, data: Rest) -> str:
-    """Write ``data`` to ``settings`` under a new bind id, which is returned."""
+def store(settings, data: Rest, empties=()) -> str:
+    """Write ``data`` (and pointers to its control ``empties``) to ``settings`` under a new bind id."""
     # Assigning an array over an existing ID-property array writes into the
     # old buffer at its old length (a stale tail, or an overflow when longer):
     # drop the old rest first.
@@ -83,6 +83,8 @@ def store(settings, data: Rest) -> str:
     settings["cd_axes"] = _flat_xy(data.axes)
     settings["cd_control_names"] = "\n".join(data.control_names)
     settings["cd_seconds"] = float(data.seconds)
+    for empty in empties:
+        settings.bound_controls.add().object = empty
     settings["cd_bind_id"] = new_id  # last: its presence marks a complete bind
     return new_id
 
@@ -109,3 +111,16 @@ def clear(settings) -> None:
     for key in KEYS:
         if key in settings:
             del settings[key]
+    settings.bound_controls.clear()
+
+
+def bound_empties(settings, control_names: list[str], by_name) -> list:
+    """The bound control empties in bind order; None where one was deleted.
+
+    Matched by pointer, so renames change nothing.  A file bound before the
+    pointers were stored has names only: those are looked up with ``by_name``.
+    """
+    refs = settings.bound_controls
+    if len(refs) == len(control_names):
+        return [ref.object for ref in refs]
+    return [by_name(name) for name in control_names]

@@ -42,7 +42,7 @@ FAULTS = {
     "cage_points_added": ("CAUCHY_GREEN", lambda p, c, col, e: setattr(c.data, "resolution_u", 5), "points"),
     "cage_spline_added": ("CAUCHY_GREEN", lambda p, c, col, e: c.data.splines.new("POLY").points.add(3), "splines"),
     "delete_empty": ("P2P", lambda p, c, col, e: bpy.data.objects.remove(e[1]), "E01"),
-    "rename_empty": ("P2P", lambda p, c, col, e: setattr(e[2], "name", "Renamed"), "renamed"),
+    "add_empty": ("P2P", lambda p, c, col, e: col.objects.link(bpy.data.objects.new("Extra", None)), "Extra added"),
     "unlink_empty": ("P2P", lambda p, c, col, e: col.objects.unlink(e[0]), "E00"),
     "vertex_count": ("CAUCHY_GREEN", lambda p, c, col, e: p.data.vertices.add(1), "vertices"),
 }

@@ -2,49 +2,45 @@
 
 bpy 4.2/4.3 segfault at interpreter exit once a Panel was registered
 (``blender_env.exit_crashes``); the harness leaves with ``os._exit`` there.
-These check that a passing run exits 0 and that a failing one still fails.
+These check that a passing run exits 0 and that a failing one still fails,
+with the extension installed (its panels are what crash 4.2).  A bare
+``register_class`` of a Panel that is never unregistered also makes bpy 4.5
+hang at exit; add-ons are unregistered at exit, so the extension does not.
 """
 
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
 
 from conftest import run_blender_script
 
-REGISTER_A_PANEL = textwrap.dedent("""
-    import bpy
-
-    class DEMO_PT_panel(bpy.types.Panel):
-        bl_label, bl_space_type, bl_region_type = "Demo", "VIEW_3D", "UI"
-
-        def draw(self, context):
-            pass
-
-    bpy.utils.register_class(DEMO_PT_panel)  # what makes 4.2/4.3 crash at exit
-""")
+INSTALL = """
+blender_env.use_private_user_folder(force=True)
+blender_env.install_extension({zip!r})  # registers the extension's panels
+"""
 
 
-def test_a_script_that_finishes_exits_zero():
-    result = run_blender_script(REGISTER_A_PANEL + "\nprint('finished')\n")
+def test_a_script_that_finishes_exits_zero(extension_zip):
+    result = run_blender_script(INSTALL.format(zip=str(extension_zip)) + "\nprint('finished')\n")
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.strip().endswith("finished")
 
 
-def test_a_script_that_raises_still_fails():
-    result = run_blender_script(REGISTER_A_PANEL + "\nraise RuntimeError('boom')\n")
+def test_a_script_that_raises_still_fails(extension_zip):
+    result = run_blender_script(INSTALL.format(zip=str(extension_zip)) + "\nraise RuntimeError('boom')\n")
     assert result.returncode != 0 and "boom" in result.stderr
 
 
 @pytest.mark.parametrize("body, expected", [("assert True", 0), ("assert False", 1)])
-def test_pytest_exits_with_its_own_status(tmp_path, body, expected):
+def test_pytest_exits_with_its_own_status(tmp_path, extension_zip, body, expected):
     test_file = tmp_path / "test_inner.py"
-    test_file.write_text(REGISTER_A_PANEL + f"\n\ndef test_inner():\n    {body}\n")
+    test_file.write_text(f"def test_inner(ext):\n    {body}\n")  # ext: the conftest installs the extension
     here = Path(__file__).resolve().parent
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(here), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(here), os.environ.get("PYTHONPATH", "")]),
+               COMPLEX_DEFORM_ZIP=str(extension_zip))
     result = subprocess.run(  # this folder's conftest as a plugin: the harness under test
         [sys.executable, "-m", "pytest", "-q", "-p", "conftest", "-p", "no:cacheprovider",
          "--rootdir", str(tmp_path), str(test_file)],
