@@ -13,6 +13,7 @@ import time
 import numpy as np
 
 from .. import core
+from ..core import depth
 from . import overlay, rest, runtime, scene_io
 from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
 from .scene_io import Fault
@@ -301,8 +302,49 @@ def _inputs(obj, settings, live, item, depsgraph):
     targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame))
     evaluated = obj.evaluated_get(depsgraph)
     to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ frame
-    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes())
-    return key, targets, derivatives, to_local, signature
+    depths = _control_depths(settings, item.rest)
+    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
+                 None if depths is None else depths.tobytes())
+    return key, targets, derivatives, to_local, depths, signature
+
+
+def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
+    """The bound control empties' Depth values now; None while every one is 0 (no offset at all)."""
+    if not data.controls.size:
+        return None
+    import bpy
+
+    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
+    depths = np.array([0.0 if e is None else e.complex_deform.depth for e in empties])
+    return depths if depths.any() else None
+
+
+def _depth_offsets(mesh, item, depths: np.ndarray) -> np.ndarray:
+    """Offsets along the plane's normal that put parts with a higher Depth in front (core.depth).
+
+    A plane with controls on it takes its depth from those only (a character cut into planes).
+    """
+    data = item.rest
+    if item.depth_weights is None:
+        rest_xy = data.xyz[:, 0] + 1j * data.xyz[:, 1]
+        triangles, _areas = overlay.triangles_of(mesh, item.bind_id, rest_xy)
+        on_this_plane = depth.on_mesh(rest_xy, triangles, data.controls)
+        item.depth_weights = depth.influence(data.cage if data.cage.size else None, rest_xy, data.controls,
+                                             active=on_this_plane)
+    # One size for every plane that shares the cage (or the controls): their depths stack alike.
+    outline = data.cage if data.cage.size else data.controls
+    size = max(np.ptp(outline.real), np.ptp(outline.imag), 1e-12)
+    return depth.normal_offsets(item.depth_weights, depths, size).astype(np.float32)
+
+
+def refresh_users_of(empty, context) -> None:
+    """Re-deform the bound planes that ``empty`` is a control of (its Depth changed)."""
+    import bpy
+
+    for obj in bpy.data.objects:
+        if obj.type == "MESH" and rest.is_bound(obj.complex_deform) and \
+                any(ref.object == empty for ref in obj.complex_deform.bound_controls):
+            refresh(obj, context)
 
 
 def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
@@ -355,13 +397,15 @@ def _update(obj, depsgraph) -> bool:
         overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
-    key, targets, derivatives, to_local, signature = _inputs(obj, settings, live, item, depsgraph)
+    key, targets, derivatives, to_local, depths, signature = _inputs(obj, settings, live, item, depsgraph)
     if signature == item.signature:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
     moved = deformer.deform(targets, derivatives)
     positions = _mesh_local(item, to_local, moved)
+    if depths is not None:
+        positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
     overlay.refresh(obj, item, key, targets, derivatives, moved)
     item.signature = signature

@@ -77,6 +77,25 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         col.label(text=f"Matrix: {settings.matrix_size}; bind {settings.bind_seconds:.2f} s")
 
 
+class OBJECT_PT_complex_deform_control(bpy.types.Panel):
+    """On a control empty: its Depth (which part is drawn in front where parts overlap)."""
+
+    bl_label = "Complex Deform Control"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type == "EMPTY"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(context.object.complex_deform, "depth")
+
+
 def _wrap(text, width):
     words, line = text.split(), ""
     for word in words:
@@ -89,7 +108,8 @@ def _wrap(text, width):
         yield line
 
 
-classes = (OBJECT_PT_complex_deform, sidebar_twin(OBJECT_PT_complex_deform))
+classes = (OBJECT_PT_complex_deform, sidebar_twin(OBJECT_PT_complex_deform),
+           OBJECT_PT_complex_deform_control, sidebar_twin(OBJECT_PT_complex_deform_control))
 
 
 register, unregister = bpy.utils.register_classes_factory(classes)

@@ -44,6 +44,12 @@ def _refresh(settings, context):
     evaluate.refresh(settings.id_data, context)
 
 
+def _refresh_users(settings, context):
+    from . import evaluate  # evaluate imports this module
+
+    evaluate.refresh_users_of(settings.id_data, context)
+
+
 def _matrix_size(self):
     return runtime.matrix_description(self.id_data.name, rest.counts(self))
 
@@ -78,6 +84,12 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         name="Use Empty Rotation", default=False, update=_refresh,
         description="Point to Point: each empty's rotation and scale about the plane's normal "
         "also turn and scale the mesh around it",
+    )
+    depth: FloatProperty(
+        name="Depth", default=0.0, soft_min=-10.0, soft_max=10.0, step=100, options={"ANIMATABLE"},
+        update=_refresh_users,
+        description="Control empties: the part this control moves is drawn in front of parts with a "
+        "lower Depth where they overlap (as Puppet Warp's pin depth)",
     )
     enabled: BoolProperty(
         name="Enabled", default=True, options={"ANIMATABLE"}, update=_refresh,

@@ -27,6 +27,7 @@ class Entry:
     signature: object = None  # inputs of the last write, to skip redundant frames
     status: str = ""
     to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
+    depth_weights: object = None  # (m, p) core.depth.influence at the rest positions, when a depth is set
 
 
 _entries: dict[str, Entry] = {}
