@@ -1,8 +1,9 @@
 """Bind, Unbind and Rebind on the active object (``bpy.ops.complex_deform.*``)."""
 
 import bpy
+from bpy.props import BoolProperty
 
-from . import evaluate, rest, scene_io
+from . import evaluate, notices, rest, scene_io
 from .scene_io import Fault
 
 
@@ -14,7 +15,23 @@ def _active_mesh(context):
 class _BindBase:
     rebind = False
 
+    at_start_frame: BoolProperty(
+        name="At Start Frame", default=False,
+        description="Bind the pose at the scene's start frame (not the current frame's) as the rest",
+    )
+
     def execute(self, context):
+        scene = context.scene
+        frame = scene.frame_current
+        if not self.at_start_frame or frame == scene.frame_start:
+            return self._bind(context)
+        scene.frame_set(scene.frame_start)
+        try:
+            return self._bind(context)
+        finally:
+            scene.frame_set(frame)
+
+    def _bind(self, context):
         obj = context.active_object
         if obj is not None and obj.type == "MESH":
             bound = rest.is_bound(obj.complex_deform)
@@ -39,7 +56,13 @@ class _BindBase:
         self.report({"INFO"}, f"Bound '{obj.name}': {data.n_vertices} vertices, "
                               f"{data.cage.size} cage points, {data.controls.size} controls "
                               f"in {data.seconds:.2f} s")
-        hidden = [o.name for o in scene_io.inputs(obj.complex_deform) if scene_io.hidden_from_render(o)]
+        inputs = scene_io.inputs(obj.complex_deform)
+        moving = [o.name for o in inputs if notices.animated(o)]
+        if moving and context.scene.frame_current != context.scene.frame_start:
+            self.report({"WARNING"}, f"Bound at frame {context.scene.frame_current}, where {', '.join(moving)} "
+                                     "are animated: this pose is now the rest. To take the start frame's pose, "
+                                     "Rebind with At Start Frame")
+        hidden = [o.name for o in inputs if scene_io.hidden_from_render(o)]
         if hidden:
             self.report({"WARNING"}, f"{', '.join(hidden)} disabled in renders: renders will not follow "
                                      "them; enable them in renders (they draw nothing there)")

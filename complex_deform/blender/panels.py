@@ -69,6 +69,9 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         if settings.last_error:
             for index, line in enumerate(_wrap(settings.last_error, 48)):
                 col.label(text=line, icon="ERROR" if index == 0 else "BLANK1")
+        for notice in filter(None, settings.notice.split("\n")):
+            for index, line in enumerate(_wrap(notice, 48)):
+                col.label(text=line, icon="INFO" if index == 0 else "BLANK1")
         if not settings.is_bound:
             col.label(text="Not bound", icon="INFO")
             return

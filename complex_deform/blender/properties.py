@@ -50,6 +50,12 @@ def _refresh_users(settings, context):
     evaluate.refresh_users_of(settings.id_data, context)
 
 
+def _notice(settings) -> str:
+    from . import notices  # notices imports this module
+
+    return "\n".join(notices.notices(settings.id_data))
+
+
 def _matrix_size(self):
     return runtime.matrix_description(self.id_data.name, rest.counts(self))
 
@@ -120,6 +126,8 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
     matrix_size: StringProperty(name="Matrix", get=_matrix_size)
     bind_seconds: FloatProperty(name="Bind Time", unit="TIME_ABSOLUTE", get=lambda self: rest.bind_seconds(self))
     last_error: StringProperty(name="Last Error", get=lambda self: runtime.status(self.id_data.name))
+    notice: StringProperty(name="Notice", get=lambda self: _notice(self),
+                           description="What has no visible effect in this set-up and why (one line each)")
 
 
 classes = (ComplexDeformControl, ComplexDeformSettings)
