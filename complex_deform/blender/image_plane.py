@@ -17,7 +17,7 @@ import numpy as np
 from mathutils import Vector
 from mathutils.geometry import delaunay_2d_cdt
 
-from ..core import outline
+from ..core import mesh_quality, outline
 from ..core.geometry import signed_area
 
 
@@ -55,31 +55,50 @@ def alpha_of(image) -> np.ndarray:
     return pixels[3::4].reshape(height, width)
 
 
-def plane_loops(alpha: np.ndarray, size: float, use_outline: bool, threshold: float):
+OUTLINES = ("VISIBLE", "THRESHOLD", "RECTANGLE")
+
+
+def plane_loops(alpha: np.ndarray, size: float, mode: str, threshold: float = 0.5):
     """The plane's outline loops in object units, and whether they follow the alpha.
 
-    The longer image side measures ``size``; the full rectangle when the
-    outline is off or nothing is transparent.
+    ``mode``: VISIBLE covers every pixel above alpha 1/255 (gaps of a few
+    pixels closed, grown a little: the texture's alpha does the cut-out);
+    THRESHOLD follows the pixels above ``threshold`` tightly; RECTANGLE, or
+    an image with nothing transparent, gives the full image.  The longer
+    image side measures ``size``.
     """
+    if mode not in OUTLINES:
+        raise ValueError(f"outline: expected one of {', '.join(OUTLINES)}, got {mode!r}")
     height, width = alpha.shape
     scale = size / max(width, height)
     centre = complex(width, height) / 2
-    opaque = alpha > threshold
-    if use_outline and not opaque.any():
-        raise ImageProblem(f"no pixel is more opaque than the threshold {threshold:g}: "
-                           "lower Alpha Threshold or turn off Alpha Outline")
-    if use_outline and not opaque.all():
-        loops = outline.trace_alpha(alpha, threshold)
+    if mode == "VISIBLE":
+        field, level = mesh_quality.visible_mask(alpha).astype(np.float32), 0.5
+        if not field.any():
+            raise ImageProblem("the image is fully transparent (no pixel has alpha above 1/255)")
+    else:
+        field, level = alpha, threshold
+        if mode == "THRESHOLD" and not (alpha > threshold).any():
+            raise ImageProblem(f"no pixel is more opaque than the threshold {threshold:g}: "
+                               "lower Alpha Threshold or pick another Outline")
+    if mode != "RECTANGLE" and not (field > level).all():
+        loops = outline.trace_alpha(field, level)
         return [(loop - centre) * scale for loop in loops], True
     corners = np.array([0, width, width + 1j * height, 1j * height]) - centre
     return [corners * scale], False
 
 
-def triangulate(loops, vertex_count: int):
-    """Vertices ``(m, 2)`` and CCW triangles ``(t, 3)`` filling the region at about ``vertex_count`` vertices."""
+def triangulate(loops, vertex_count: int, keep_islands: bool = True):
+    """Vertices ``(m, 2)`` and CCW triangles ``(t, 3)`` filling the region at about ``vertex_count`` vertices.
+
+    Holes smaller than a triangle are filled (they would only make slivers);
+    islands that small are kept when ``keep_islands`` (a dot of the drawing),
+    else dropped.  No triangle is flat (``mesh_quality.drop_slivers``).
+    """
     spacing = outline.spacing_for(loops, vertex_count)
-    # Islands and holes smaller than a triangle would only make slivers.
-    loops = [loop for loop in loops if abs(signed_area(loop)) >= 0.5 * spacing * spacing]
+    tiny = 0.5 * spacing * spacing
+    loops = [loop for loop in loops if signed_area(loop) >= (0 if keep_islands else tiny) or
+             abs(signed_area(loop)) >= tiny]
     if not loops:
         raise ImageProblem("the opaque part is smaller than one triangle at this density: "
                            "raise Vertex Count")
@@ -99,8 +118,9 @@ def triangulate(loops, vertex_count: int):
     # The triangulation fills the convex hull: keep the triangles inside the outline.
     centroids = xy[triangles].mean(axis=1)
     triangles = triangles[outline.inside_region(boundary, centroids[:, 0] + 1j * centroids[:, 1])]
-    used, triangles = np.unique(triangles, return_inverse=True)
-    return xy[used], triangles.reshape(-1, 3)
+    # Three collinear outline points make a flat triangle whose centroid lies
+    # on the outline itself; the filter cannot tell its side.
+    return mesh_quality.drop_slivers(xy, mesh_quality.flip_caps(xy, triangles))
 
 
 def make_mesh(name: str, xy: np.ndarray, triangles: np.ndarray, width: float, height: float):
