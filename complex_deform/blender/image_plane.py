@@ -18,6 +18,7 @@ from mathutils import Vector
 from mathutils.geometry import delaunay_2d_cdt
 
 from ..core import mesh_quality, outline
+from . import compat
 from ..core.geometry import signed_area
 
 
@@ -166,9 +167,27 @@ def make_material(image, shader: str):
         links.new(texture.outputs["Color"], bsdf.inputs["Base Color"])
         links.new(texture.outputs["Alpha"], bsdf.inputs["Alpha"])
         links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
-    # EEVEE: transparency needs a non-opaque render method (4.2+), or a blend mode before.
-    if hasattr(material, "surface_render_method"):
-        material.surface_render_method = "DITHERED"
-    else:
-        material.blend_method = "HASHED"
+    compat.use_blended_transparency(material)  # EEVEE: blended, not dithered
     return material
+
+
+def keep_with_file(image, pack: bool) -> str:
+    """Pack ``image`` into the .blend, or keep it external with a path relative to the .blend.
+
+    Returns a warning, or ''.  A relative path needs a saved .blend; until
+    then the path stays absolute (Blender makes it relative on save).
+    """
+    if image.packed_file is not None or image.source not in {"FILE", "GENERATED"}:
+        return ""
+    if pack:
+        try:
+            image.pack()
+        except RuntimeError as problem:
+            return f"the image could not be packed into the .blend ({problem}); it stays a separate file"
+        return ""
+    if image.source == "FILE" and bpy.data.is_saved and image.filepath and not image.filepath.startswith("//"):
+        try:
+            image.filepath = bpy.path.relpath(image.filepath)
+        except ValueError:  # another drive (Windows): no relative path exists
+            return "the image is on another drive than the .blend: its path stays absolute"
+    return ""

@@ -67,8 +67,16 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
     use_alpha_outline: BoolProperty(name="Alpha Outline", default=True,
                                     description="Leave out the transparent part: the mesh follows the "
                                     "image's alpha outline (off: the full rectangle)")
+    outline: EnumProperty(name="Outline", default="VISIBLE", items=[
+        ("VISIBLE", "Everything Visible", "Cover every pixel with any alpha (glows, fringes, 1-pixel lines), "
+                                          "gaps of a few pixels closed; the texture's alpha does the cut-out"),
+        ("THRESHOLD", "Alpha Threshold", "Follow the pixels above Alpha Threshold tightly (faint parts left out)"),
+    ])
     alpha_threshold: FloatProperty(name="Alpha Threshold", default=0.5, min=0.001, max=0.999,
-                                   description="Pixels with alpha above this are opaque")
+                                   description="Outline Alpha Threshold: pixels with alpha above this are meshed")
+    pack_image: BoolProperty(name="Pack Image", default=True,
+                             description="Store the image inside the .blend, so the file renders anywhere "
+                             "(off: keep it a separate file, by a path relative to the saved .blend)")
     shader: EnumProperty(name="Shader", default="PRINCIPLED", items=[
         ("PRINCIPLED", "Principled", "Lit by the scene (Principled BSDF)"),
         ("EMISSION", "Shadeless", "Shows the image's own colours whatever the lighting (Emission)"),
@@ -99,15 +107,19 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
         outline_note = "cut to its alpha outline" if follows else "full rectangle"
         self.report({"INFO"}, f"Image plane '{obj.name}': {len(obj.data.vertices)} vertices, "
                               f"{len(obj.data.polygons)} triangles, {outline_note}")
+        warning = image_plane.keep_with_file(image, self.pack_image)
+        if warning:
+            self.report({"WARNING"}, f"Image plane '{obj.name}': {warning}")
         return {"FINISHED"}
 
     def _make(self, context, image, wm):
         width, height = image.size
         alpha = image_plane.alpha_of(image)
         wm.progress_update(10)
-        loops, follows = image_plane.plane_loops(alpha, self.size, self.use_alpha_outline, self.alpha_threshold)
+        mode = self.outline if self.use_alpha_outline else "RECTANGLE"
+        loops, follows = image_plane.plane_loops(alpha, self.size, mode, self.alpha_threshold)
         wm.progress_update(40)
-        xy, triangles = image_plane.triangulate(loops, self.vertex_count)
+        xy, triangles = image_plane.triangulate(loops, self.vertex_count, keep_islands=mode == "VISIBLE")
         wm.progress_update(80)
         scale = self.size / max(width, height)
         name = Path(image.name).stem or image.name
