@@ -98,9 +98,10 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
         try:
             obj, follows = self._make(context, image, wm)
         except (image_plane.ImageProblem, ValueError) as problem:
+            name = image.name
             if loaded and image.users == 0:
                 bpy.data.images.remove(image)  # leave the file as it was
-            self.report({"ERROR"}, f"Cannot make an image plane from '{image.name}': {artist_message(problem)}")
+            self.report({"ERROR"}, f"Cannot make an image plane from '{name}': {artist_message(problem)}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()

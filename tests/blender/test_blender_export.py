@@ -13,6 +13,7 @@ import bpy
 import numpy as np
 import pytest
 from bpy_extras.object_utils import world_to_camera_view
+from mathutils import Vector
 
 import blender_scene as bs
 
@@ -132,11 +133,11 @@ def test_export_matches_the_deformed_mesh_pixel_for_pixel(scene, tmp_path):
     pixels = _rendered(path)
     camera = bpy.data.objects[CAMERA]
     triangles, uvs = _projected_triangles(scene, plane, camera)
-    # The camera is fitted: the shape is inside the frame and spans it along one axis, centred.
-    corners = triangles.reshape(-1, 2)
-    low, high = corners.min(axis=0), np.array([WIDTH, HEIGHT]) - corners.max(axis=0)
-    assert (low >= 0).all() and (high >= 0).all()
-    assert np.abs(low - high).max() < 0.01 and low.min() < 3
+    # The camera frames the source image: the rest plane's corners fall on the canvas corners.
+    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = WIDTH, HEIGHT, 100
+    corners = [world_to_camera_view(scene, camera, Vector((x, y, 0))) for x in (-1.5, 1.5) for y in (-1, 1)]
+    assert np.allclose([(c.x * WIDTH, c.y * HEIGHT) for c in corners],
+                       [(0, 0), (0, HEIGHT), (WIDTH, 0), (WIDTH, HEIGHT)], atol=1e-3)
 
     index, weights = _coverage(triangles)
     inside = index >= 0

@@ -72,7 +72,7 @@ def make_plane(path, **options):
 
 def test_plane_follows_the_alpha_outline_with_exact_uvs(scene, disc_png):
     scene.cursor.location = (0.5, -0.25, 0.0)
-    plane = make_plane(disc_png, vertex_count=1200)
+    plane = make_plane(disc_png, vertex_count=1200, outline="THRESHOLD")
     mesh = plane.data
     assert plane.type == "MESH" and tuple(plane.location) == pytest.approx((0.5, -0.25, 0.0))
     assert all(len(p.vertices) == 3 for p in mesh.polygons)
@@ -134,8 +134,10 @@ def test_bad_input_is_refused_and_changes_nothing(scene, tmp_path):
     with pytest.raises(RuntimeError, match="does not exist"):
         bpy.ops.complex_deform.image_to_plane(filepath=str(tmp_path / "missing.png"))
     clear = write_png(tmp_path / "clear.png", np.zeros((8, 8)))
-    with pytest.raises(RuntimeError, match="no pixel is more opaque"):
+    with pytest.raises(RuntimeError, match="fully transparent"):
         bpy.ops.complex_deform.image_to_plane(filepath=clear)
+    with pytest.raises(RuntimeError, match="(?i)no pixel is more opaque"):
+        bpy.ops.complex_deform.image_to_plane(filepath=clear, outline="THRESHOLD")
     with pytest.raises(RuntimeError, match="no image named"):
         bpy.ops.complex_deform.image_to_plane(image_name="nope")
     assert scene_state() == before
@@ -162,7 +164,7 @@ def cage_polygon(cage):
 
 
 def test_cage_around_the_outline(scene, disc_png):
-    plane = make_plane(disc_png, vertex_count=800)
+    plane = make_plane(disc_png, vertex_count=800, outline="THRESHOLD")
     plane.location, plane.rotation_euler = (1.0, 2.0, 0.5), (0.3, 0.0, 0.7)
     assert bpy.ops.complex_deform.add_cage(point_count=20, margin=0.15) == {"FINISHED"}
     cage = plane.complex_deform.cage
@@ -312,7 +314,7 @@ def test_transparency_renders_in_cycles(scene, disc_png, tmp_path):
     alpha = alpha[3::4].reshape(image.size[1], image.size[0])
     rows, cols = np.mgrid[0:image.size[1], 0:image.size[0]]
     from_centre = np.abs(2 * (cols + 0.5 + 1j * (rows + 0.5)) - CENTRE)  # render pixels are 2 image pixels
-    assert plane.data.materials[0].surface_render_method == "DITHERED"  # EEVEE's transparent mode
+    assert plane.data.materials[0].surface_render_method == "BLENDED"  # EEVEE: smooth transparency
     assert alpha[from_centre > RADIUS + 4].max() < 0.02  # see-through outside the disc (beyond the pixel filter)
     assert alpha[from_centre < RADIUS - 4].min() > 0.98  # opaque inside it
 
