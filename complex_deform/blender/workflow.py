@@ -15,10 +15,12 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from mathutils import Vector
 
+from .. import core
 from ..core import outline
-from . import image_plane, rest, scene_io
+from . import evaluate, image_plane, rest, runtime, scene_io
 from .panels import MeshObjectPanel
 from .evaluate import artist_message
+from .scene_io import Fault
 
 
 def _mesh_or_report(operator, context, doing: str):
@@ -126,6 +128,7 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
         name = Path(image.name).stem or image.name
         mesh = image_plane.make_mesh(name, xy, triangles, width * scale, height * scale)
         mesh.materials.append(image_plane.make_material(image, self.shader))
+        mesh[PLANE_KEY] = {"size": self.size, "outline": mode, "alpha_threshold": self.alpha_threshold}
         obj = bpy.data.objects.new(name, mesh)
         obj.location = context.scene.cursor.location
         context.collection.objects.link(obj)
@@ -134,6 +137,108 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
         context.view_layer.objects.active = obj
         obj.select_set(True)
         return obj, follows
+
+
+# --- remesh -------------------------------------------------------------------
+
+PLANE_KEY = "complex_deform_plane"  # on the mesh: how the image plane was made, for Remesh
+
+
+def plane_mesh(obj, vertex_count: int):
+    """A new mesh of ``obj``'s image plane at ``vertex_count``, in the same place, with its materials."""
+    from .export import source_image  # the image the material shows
+
+    image = source_image(obj)
+    if image is None:
+        raise image_plane.ImageProblem(f"'{obj.name}' shows no image texture: Remesh rebuilds image planes")
+    made = obj.data.get(PLANE_KEY)
+    if made is None:
+        raise image_plane.ImageProblem(f"'{obj.name}' was not made by Deformable Image Plane "
+                                       "(or by an older version): make a new image plane instead")
+    size, mode = float(made["size"]), str(made["outline"])
+    width, height = image.size
+    loops, _ = image_plane.plane_loops(image_plane.alpha_of(image), size, mode, float(made["alpha_threshold"]))
+    xy, triangles = image_plane.triangulate(loops, vertex_count, keep_islands=mode == "VISIBLE")
+    scale = size / max(width, height)
+    mesh = image_plane.make_mesh(obj.data.name, xy, triangles, width * scale, height * scale)
+    for material in obj.data.materials:
+        mesh.materials.append(material)
+    mesh[PLANE_KEY] = dict(made)
+    return mesh
+
+
+class COMPLEX_DEFORM_OT_remesh_plane(bpy.types.Operator):
+    """Rebuild the active image plane at a new Vertex Count, keeping its material, cage, controls, method
+    and settings; a bound plane is bound again at its rest shape, so its animation keeps working"""
+
+    bl_idname = "complex_deform.remesh_plane"
+    bl_label = "Remesh Image Plane"
+    bl_options = {"REGISTER", "UNDO"}
+
+    vertex_count: IntProperty(name="Vertex Count", default=4000, min=16, soft_max=100000, max=1000000,
+                              description="About how many vertices the rebuilt plane gets")
+
+    def invoke(self, context, event):
+        obj = context.active_object
+        if obj is not None and obj.type == "MESH" and not self.properties.is_property_set("vertex_count"):
+            self.vertex_count = len(obj.data.vertices)
+        return context.window_manager.invoke_props_dialog(self)
+
+    def execute(self, context):
+        obj = _mesh_or_report(self, context, "remesh")
+        if obj is None:
+            return {"CANCELLED"}
+        if obj.mode == "EDIT":
+            self.report({"ERROR"}, f"Cannot remesh: '{obj.name}' is in Edit Mode; switch to Object Mode first")
+            return {"CANCELLED"}
+        wm = _progress(context)
+        try:
+            mesh = plane_mesh(obj, self.vertex_count)
+            wm.progress_update(60)
+            try:
+                data = self._rest(obj, mesh) if rest.is_bound(obj.complex_deform) else None
+            except (Fault, ValueError):
+                bpy.data.meshes.remove(mesh)
+                raise
+        except (image_plane.ImageProblem, Fault, ValueError) as problem:
+            self.report({"ERROR"}, f"Cannot remesh '{obj.name}': {artist_message(problem)}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        old = obj.data
+        before = len(old.vertices)
+        obj.data = mesh
+        if old.users == 0:
+            bpy.data.meshes.remove(old)
+        note = ""
+        if data is not None:
+            _adopt(obj, *data)
+            evaluate.refresh(obj, context, force=True)  # the current pose, on the new vertices
+            note = ", bound again at its rest shape"
+        self.report({"INFO"}, f"Remeshed '{obj.name}': {before} -> {len(mesh.vertices)} vertices{note}")
+        return {"FINISHED"}
+
+    @staticmethod
+    def _rest(obj, mesh):
+        """The old binding's rest (cage, controls, frame) with the new mesh's vertices, and its deformer."""
+        old = rest.load(obj.complex_deform)
+        positions = scene_io.mesh_positions(mesh)
+        to_frame = np.linalg.inv(old.frame) @ scene_io.as_array(obj.matrix_world)
+        data = rest.Rest(bind_id="", positions=positions, xyz=scene_io.transform(to_frame, positions.astype(np.float64)),
+                         frame=old.frame, cage=old.cage, controls=old.controls, axes=old.axes,
+                         control_names=old.control_names)
+        key = evaluate.settings_key(obj.complex_deform)
+        return data, key, evaluate.build_deformer(data, key)  # a ValueError here changes nothing
+
+
+def _adopt(obj, data, key, deformer) -> None:
+    """Store ``data`` as ``obj``'s rest and hand the runtime its deformer (what Bind does after capture)."""
+    data.bind_id = rest.store(obj.complex_deform, data)
+    runtime.forget(obj.name)
+    item = runtime.entry(obj.name, data.bind_id)
+    item.rest = data
+    runtime.deformer(item, key, lambda: core.live(deformer))
+    runtime.add_bound(obj.name)
 
 
 # --- cage ---------------------------------------------------------------------
@@ -289,6 +394,7 @@ class OBJECT_PT_complex_deform_setup(MeshObjectPanel, bpy.types.Panel):
         col = layout.column(align=True)
         col.operator("complex_deform.image_to_plane", icon="IMAGE_DATA")
         col.operator("complex_deform.add_cage", icon="CURVE_NCURVE")
+        col.operator("complex_deform.remesh_plane", icon="MOD_TRIANGULATE")
         row = col.row(align=True)
         row.operator("complex_deform.add_control", text="Control at Cursor", icon="EMPTY_AXIS").at = "CURSOR"
         row.operator("complex_deform.add_control", text="At Selected", icon="VERTEXSEL").at = "SELECTED"
@@ -298,7 +404,7 @@ def _add_menu_entry(self, _context):
     self.layout.operator(COMPLEX_DEFORM_OT_image_to_plane.bl_idname, icon="IMAGE_DATA")
 
 
-classes = (COMPLEX_DEFORM_OT_image_to_plane, COMPLEX_DEFORM_OT_add_cage, COMPLEX_DEFORM_OT_add_control,
+classes = (COMPLEX_DEFORM_OT_image_to_plane, COMPLEX_DEFORM_OT_remesh_plane, COMPLEX_DEFORM_OT_add_cage, COMPLEX_DEFORM_OT_add_control,
            OBJECT_PT_complex_deform_setup)
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(classes)
 

@@ -252,3 +252,129 @@ def test_frame_range_writes_a_numbered_sequence(scene, art, tmp_path):
     last = np.zeros_like(pixels)
     last[:, 4:] = pixels[:, :-4]
     assert_same_image(read_png(tmp_path / "seq" / "pose_0003.png"), last)
+
+
+# --- transparency in renders ------------------------------------------------------
+
+def half_alpha_png(tmp_path):
+    """Left half alpha 0.5, right half opaque, one colour: a render's 50 % region is known exactly."""
+    rgba = np.ones((24, 32, 4), np.float32)
+    rgba[..., :3] = (0.8, 0.4, 0.2)
+    rgba[:, :16, 3] = 0.5
+    return write_png(tmp_path / "half.png", rgba)
+
+
+def eevee_engine(scene) -> str:
+    engines = {item.identifier for item in scene.render.bl_rna.properties["engine"].enum_items}
+    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in engines else "BLENDER_EEVEE"  # 4.2 / 4.5+
+
+
+@pytest.mark.parametrize("engine", ["EEVEE", "CYCLES"])
+def test_half_transparent_pixels_render_smoothly(scene, tmp_path, engine):
+    plane = make_plane(half_alpha_png(tmp_path), shader="EMISSION", vertex_count=100)
+    bs.ortho_camera(scene, 2.0)
+    render = scene.render
+    render.engine = eevee_engine(scene) if engine == "EEVEE" else "CYCLES"
+    render.resolution_x, render.resolution_y, render.resolution_percentage = 32, 24, 100
+    render.film_transparent = True
+    if engine == "EEVEE":
+        scene.eevee.taa_render_samples = 4  # few samples: dithering would show as grain
+    else:
+        scene.cycles.samples, scene.cycles.device = 4, "CPU"
+    render.filepath = str(tmp_path / "frame.png")
+    bpy.ops.render.render(write_still=True)
+    pixels = read_png(render.filepath)
+    half = pixels[4:-4, 3:13]  # inside the 50 % region, away from its edges and the pixel filter
+    assert plane.data.materials[0].surface_render_method == "BLENDED"
+    assert abs(half[..., 3].mean() - 0.5) < 0.02
+    assert half[..., 3].var() < 1e-5 and half[..., :3].var(axis=(0, 1)).max() < 1e-5
+
+
+# --- portable files ---------------------------------------------------------------
+
+RENDER_SAVED = """
+import sys, bpy, numpy as np
+bpy.ops.wm.open_mainfile(filepath=sys.argv[-2])
+image = next(i for i in bpy.data.images if i.name.startswith("half"))
+scene = bpy.context.scene
+scene.render.filepath = sys.argv[-1]
+bpy.ops.render.render(write_still=True)
+out = bpy.data.images.load(sys.argv[-1])
+pixels = np.array(out.pixels[:]).reshape(out.size[1], out.size[0], 4)
+print("PACKED", image.packed_file is not None)
+print("MIDDLE", *pixels[12, 24])
+sys.stdout.flush()
+"""
+
+
+def test_packed_image_renders_after_the_source_is_deleted(scene, tmp_path):
+    source = half_alpha_png(tmp_path)
+    make_plane(source, shader="EMISSION", vertex_count=100)
+    bs.ortho_camera(scene, 2.0)
+    render = scene.render
+    render.engine, render.resolution_x, render.resolution_y = "BLENDER_WORKBENCH", 32, 24
+    scene.display.shading.light, scene.display.shading.color_type = "FLAT", "TEXTURE"
+    scene.view_settings.view_transform = "Standard"
+    blend = tmp_path / "portable.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    os.remove(source)
+    script = tmp_path / "render_saved.py"
+    script.write_text(RENDER_SAVED)
+    result = subprocess.run([sys.executable, str(script), str(blend), str(tmp_path / "saved.png")],
+                            capture_output=True, text=True, timeout=300)
+    lines = dict(line.split(" ", 1) for line in result.stdout.splitlines() if line.startswith(("PACKED", "MIDDLE")))
+    assert lines.get("PACKED") == "True", result.stdout + result.stderr
+    middle = np.array(lines["MIDDLE"].split(), float)  # an opaque pixel: the image's own colour
+    assert np.abs(middle - (0.8, 0.4, 0.2, 1.0)).max() < 3 / 255, middle
+
+
+def test_external_image_option_keeps_a_relative_path(scene, tmp_path):
+    source = half_alpha_png(tmp_path)
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "external.blend"))
+    make_plane(source, pack_image=False, vertex_count=100)
+    image = next(i for i in bpy.data.images if i.name.startswith("half"))
+    assert image.packed_file is None and image.filepath == "//half.png"
+
+
+# --- remesh -------------------------------------------------------------------------
+
+def test_remesh_keeps_the_binding_and_the_animation(scene, art, tmp_path):
+    path, pixels = art("with_holes")
+    plane, cage = cage_plane(path)
+    settings = plane.complex_deform
+    settings.method = "SZEGO"  # a setting changed after bind: kept, and used by the new binding
+    material = plane.data.materials[0]
+    points = cage.data.splines[0].points
+    for point in points:
+        point.keyframe_insert("co", frame=1)
+    points[0].co.x += 0.3
+    points[5].co.y -= 0.2
+    for point in points:
+        point.keyframe_insert("co", frame=10)
+    scene.frame_set(10)
+    before = len(plane.data.vertices)
+    bs.activate(plane)
+    assert bpy.ops.complex_deform.remesh_plane(vertex_count=1500) == {"FINISHED"}
+    assert abs(len(plane.data.vertices) - 1500) < 0.25 * 1500 and before > 3000
+    assert plane.data.materials[0] == material and settings.cage == cage and settings.method == "SZEGO"
+    assert settings.is_bound and settings.vertex_count == len(plane.data.vertices)
+    # At frame 10 the new vertices are where the core puts them; at frame 1 they are at rest.
+    scene.frame_set(1)
+    rest_local = bs.data_positions(plane)
+    reference = bs.Reference(plane, cage, method="szego", cage=cage)
+    scene.frame_set(10)
+    expected = reference.expected(bs.cage_points_world(cage))
+    assert np.abs(bs.data_positions(plane) - expected).max() < 1e-4
+    assert plane.complex_deform.last_error == ""
+    scene.frame_set(1)
+    assert np.abs(bs.data_positions(plane) - rest_local).max() < 1e-6
+    assert_same_image(export(tmp_path / "rest.png"), pixels)  # the new UVs still show the image in place
+
+
+def test_remesh_refuses_a_plane_it_did_not_make(scene):
+    plane = bs.grid()
+    bs.activate(plane)
+    meshes = len(bpy.data.meshes)
+    with pytest.raises(RuntimeError, match="(?i)cannot remesh"):
+        bpy.ops.complex_deform.remesh_plane(vertex_count=100)
+    assert len(bpy.data.meshes) == meshes and plane.data.name in bpy.data.meshes
