@@ -162,6 +162,33 @@ def test_lines_deform_with_the_shape(scene, art):
     assert np.abs(moved[:, :2] - 1.5 * rest[:, :2]).max() < 1e-4
 
 
+@pytest.mark.parametrize("method", ["CAUCHY_GREEN", "MEAN_VALUE", "P2P", "MLS_RIGID"])
+def test_show_distortion_finds_no_fold_at_rest_or_on_a_gentle_pose(scene, art, method):
+    path, _pixels = art("glow")
+    plane = make_plane(path)
+    assert bpy.ops.complex_deform.add_cage() == {"FINISHED"}
+    cage = plane.complex_deform.cage
+    for x, y in ((-0.4, -0.2), (0.3, -0.1), (0.0, 0.35)):
+        scene.cursor.location = (x, y, 0.0)
+        assert bpy.ops.complex_deform.add_control(at="CURSOR") == {"FINISHED"}
+    empties = list(plane.complex_deform.controls.objects)
+    assert bs.bind(plane, method=method) == {"FINISHED"}
+    plane.complex_deform.show_distortion = True  # drawn at once
+
+    def folds():
+        bpy.context.view_layer.update()
+        colours = np.empty(len(plane.data.vertices) * 4, np.float32)
+        plane.data.attributes["complex_deform_distortion"].data.foreach_get("color", colours)
+        colours = colours.reshape(-1, 4)
+        return int(np.sum((colours[:, 1] > 0.99) & (colours[:, 0] < 0.01) & (colours[:, 2] < 0.01)))
+
+    assert plane.complex_deform.last_error == "" and folds() == 0
+    for point in cage.data.splines[0].points:  # a gentle bend: the top leans right
+        point.co.x += 0.05 * point.co.y
+    empties[2].location.x += 0.03
+    assert folds() == 0
+
+
 # --- export -------------------------------------------------------------------
 
 def export(path, **options):
