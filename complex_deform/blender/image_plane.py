@@ -1,8 +1,9 @@
 """An image as a deformable plane: its alpha, a triangulated mesh with UVs, a material.
 
-The outline mathematics is ``core.outline``; here the image is read, the
-constrained Delaunay triangulation is Blender's own
-(``mathutils.geometry.delaunay_2d_cdt``), and the mesh and material are made.
+The outline mathematics is ``core.outline``, what to cover and the triangle
+clean-up ``core.mesh_quality``; here the image is read, the constrained
+Delaunay triangulation is Blender's own (``mathutils.geometry.delaunay_2d_cdt``),
+and the mesh and material are made.
 The plane lies in its object's local XY plane, centred on the origin, with
 the image's aspect ratio; a vertex at ``(x, y)`` shows the image at
 ``u = x / width + 1/2``, ``v = y / height + 1/2``.
@@ -98,8 +99,8 @@ def triangulate(loops, vertex_count: int, keep_islands: bool = True):
     """
     spacing = outline.spacing_for(loops, vertex_count)
     tiny = 0.5 * spacing * spacing
-    loops = [loop for loop in loops if signed_area(loop) >= (0 if keep_islands else tiny) or
-             abs(signed_area(loop)) >= tiny]
+    # Outlines run counter-clockwise (positive area), holes clockwise.
+    loops = [loop for loop in loops if abs(signed_area(loop)) >= tiny or (keep_islands and signed_area(loop) > 0)]
     if not loops:
         raise ImageProblem("the opaque part is smaller than one triangle at this density: "
                            "raise Vertex Count")

@@ -34,8 +34,7 @@ class Grid:
 
     def pixel_of(self, z: np.ndarray) -> np.ndarray:
         """Plane points as (fractional) pixel coordinates ``col + 1j * row``."""
-        w = (np.asarray(z) - self.origin) / self.step
-        return w
+        return (np.asarray(z) - self.origin) / self.step
 
     @property
     def centre(self) -> complex:
