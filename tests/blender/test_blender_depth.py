@@ -116,3 +116,35 @@ def test_depth_offsets_are_small_along_the_normal_and_keyframable(scene):
     np.testing.assert_allclose(bs.positions(parts[0])[:, 2], before[:, 2], atol=1e-7)  # depth 0: no offset
     scene.frame_set(1)
     np.testing.assert_allclose(bs.positions(parts[0]), after, atol=1e-6)
+
+
+def test_a_three_plane_character_sharing_controls_animates_and_bakes_with_its_order(scene, tmp_path):
+    """Body, arm and head planes, one cage and one Controls collection; the arm in front (Depth 1)."""
+    cage = bs.bezier_circle(radius=2.4)
+    collection, (body_pin, arm_pin, head_pin) = bs.empties([(0.0, -0.6, 0), (0.9, 0.0, 0), (0.0, 0.9, 0)])
+    parts = {}
+    for name, location, size in (("Body", (0, -0.6, 0), 1.0), ("Arm", (0.9, 0, 0), 0.6), ("Head", (0, 0.9, 0), 0.6)):
+        parts[name] = bs.grid(name=name, size=size, subdivisions=10, location=location)
+        assert bs.bind(parts[name], cage=cage, controls=collection, method="P2P") == {"FINISHED"}
+    arm_pin.complex_deform.depth = 1.0
+    for frame, x in ((1, 0.9), (2, 0.5), (3, 0.1)):  # the arm swings in over the body
+        arm_pin.location.x = x
+        arm_pin.keyframe_insert("location", frame=frame)
+    scene.frame_start, scene.frame_end = 1, 3
+    shown = {}
+    for frame in (1, 2, 3):
+        scene.frame_set(frame)
+        shown[frame] = {name: bs.positions(plane) for name, plane in parts.items()}
+    assert np.abs(shown[3]["Arm"] - shown[1]["Arm"]).max() > 0.3  # the arm moved
+    arm_lift = shown[3]["Arm"][:, 2].min()
+    assert arm_lift > 0 and shown[3]["Body"][:, 2].max() < arm_lift  # the arm is in front wherever it goes
+
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "character.blend"))
+    for plane in parts.values():
+        bs.activate(plane)
+        assert bpy.ops.complex_deform.bake(format="PC2") == {"FINISHED"}
+        assert bpy.ops.complex_deform.unbind() == {"FINISHED"}  # the cache alone plays it now
+    for frame in (1, 2, 3):
+        scene.frame_set(frame)
+        for name, plane in parts.items():
+            np.testing.assert_allclose(bs.positions(plane), shown[frame][name], atol=1e-6)
