@@ -17,7 +17,7 @@ import numpy as np
 from mathutils import Vector
 from mathutils.geometry import delaunay_2d_cdt
 
-from complex_deform.core.binding import CAGE_METHODS
+from complex_deform.core import methods
 from complex_deform.samples import grid_inside, resample_outline
 
 from . import textures
@@ -177,7 +177,7 @@ def add_copy(name: str, texture: str, shape: Shape, method: str, pose, last_fram
     location = (offset, 0.0, 0.0)
     copy = Copy(textured_plane(name, texture, shape, location), poly_cage(f"{name} cage", shape.cage, location),
                 method=method)
-    driven_by_cage = copy.core_method in CAGE_METHODS
+    driven_by_cage = methods.get(copy.core_method).driven_by == methods.CAGE
     if not driven_by_cage:
         _collection, copy.empties = control_empties(f"{name} controls", shape.controls, location)
     for frame, t in key_frames(last_frame, keys):

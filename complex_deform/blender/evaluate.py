@@ -7,39 +7,25 @@ cache, in the binding's frame (see ``scene_io``).
 
 from __future__ import annotations
 
-import importlib.util
 import time
 
 import numpy as np
 
 from .. import core
-from ..core import depth
+from ..core import depth, methods
 from . import overlay, rest, runtime, scene_io
-from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
+from ..core.methods import CAGE, CONTROLS
+from .properties import method_spec
 from .scene_io import Fault
-
-# Methods whose cage is only used to check that the controls are inside it.
-CAGE_OPTIONAL = CONTROL_METHODS - CAGE_METHODS
-
-
-def scipy_available() -> bool:
-    return importlib.util.find_spec("scipy") is not None
-
-
-def _label(method: str) -> str:
-    return next(label for key, label, _ in METHOD_ITEMS if key == method)
-
-
-def core_method(method: str) -> str:
-    return method.lower()
 
 
 def settings_key(settings) -> tuple:
-    """The settings a deformer depends on (other than the rest data)."""
-    method = settings.method
-    if method != "P2P":
-        return (method,)
-    return (method, float(settings.smoothness), bool(settings.exact_pins), bool(settings.use_control_rotation))
+    """The settings a deformer depends on (other than the rest data): the method, its parameters'
+    values and, where the method takes it, Use Empty Rotation."""
+    spec = method_spec(settings)
+    values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
+    rotation = (bool(settings.use_control_rotation),) if spec.takes_control_rotation else ()
+    return (settings.method, *values, *rotation)
 
 
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
@@ -47,26 +33,24 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
 
     ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
     """
-    method = key[0]
+    spec = methods.by_blender_id(key[0])
     xy = scene_io.to_plane(data.xyz)
-    if method == "HARMONIC" and not scipy_available():
-        raise ValueError("the Harmonic method needs SciPy, which this Blender does not include; "
-                         "pick Mean Value (the closest baseline) or a conformal method")
-    if method in CONTROL_METHODS and data.controls.size == 0:
-        raise ValueError(f"the {_label(method)} method needs control empties: "
+    if not spec.available:
+        raise ValueError(f"the {spec.label} method needs {spec.requires}, which this Blender does not include; "
+                         "pick another Method")
+    if spec.driven_by == CONTROLS and data.controls.size == 0:
+        raise ValueError(f"the {spec.label} method needs control empties: "
                          "put empties in the Controls collection and rebind")
-    if method in CAGE_METHODS and data.cage.size == 0:
-        raise ValueError(f"the {_label(method)} method needs a cage curve: set Cage and rebind")
-    if method in CAGE_METHODS - CONTROL_METHODS:
-        return core.bind(core_method(method), data.cage, xy, derivative=derivative)
+    if spec.needs_cage and data.cage.size == 0:
+        raise ValueError(f"the {spec.label} method needs a cage curve: set Cage and rebind")
+    if spec.driven_by == CAGE:
+        return core.bind(spec.key, data.cage, xy, derivative=derivative)
+    values = key[1:1 + len(spec.parameters)]
+    params = {parameter.name: value for parameter, value in zip(spec.parameters, values)}
+    if spec.takes_control_rotation and key[-1]:
+        params["derivative_targets"] = list(range(data.controls.size))
     cage = data.cage if data.cage.size else None
-    params = {}
-    if method == "P2P":
-        _, smoothness, exact, use_rotation = key
-        params = {"smoothness": smoothness, "exact": exact}
-        if use_rotation:
-            params["derivative_targets"] = list(range(data.controls.size))
-    return core.bind(core_method(method), cage, xy, data.controls, derivative=derivative, **params)
+    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -86,17 +70,17 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     if shared:
         raise Fault(shared)
     settings = obj.complex_deform
-    method = settings.method
+    spec = method_spec(settings)
     cage = settings.cage
-    if method in CAGE_METHODS or cage is not None:
+    if spec.needs_cage or cage is not None:
         problem = scene_io.cage_problem(cage)
         if problem:
             raise Fault(problem)
     empties = scene_io.control_empties(settings.controls)
-    if method in CONTROL_METHODS and not empties:
+    if spec.driven_by == CONTROLS and not empties:
         where = "no Controls collection is set" if settings.controls is None else \
             f"the collection '{settings.controls.name}' holds no empties"
-        raise Fault(f"{where}: the {_label(method)} method is driven by empties; "
+        raise Fault(f"{where}: the {spec.label} method is driven by empties; "
                     "add empties inside the cage to a collection and pick it in Controls")
 
     mesh = obj.data
@@ -196,9 +180,9 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
     """
-    method = live.method
+    spec = method_spec(live)
     derivatives = None
-    if method in CAGE_METHODS - CONTROL_METHODS:
+    if spec.driven_by == CAGE:
         cage = settings.cage
         if cage is None:
             raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
@@ -213,7 +197,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
     empties = _bound_empties(settings, data)
     locations, matrices = scene_io.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
-    if method == "P2P" and live.use_control_rotation:
+    if spec.takes_control_rotation and live.use_control_rotation:
         derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
     return targets, derivatives
 

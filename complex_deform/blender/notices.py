@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from . import scene_io
 from .bake import CACHE_MODIFIER
-from .properties import CONTROL_METHODS, METHOD_ITEMS
+from ..core.methods import CONTROLS
+from .properties import method_spec
 
 
 def notices(obj) -> list[str]:
@@ -16,9 +17,9 @@ def notices(obj) -> list[str]:
         return []
     settings = obj.complex_deform
     found = []
-    if settings.method not in CONTROL_METHODS and scene_io.control_empties(settings.controls):
-        label = next(label for key, label, _ in METHOD_ITEMS if key == settings.method)
-        found.append(f"The Controls are not used: {label} follows the cage alone. To drive the plane with "
+    spec = method_spec(settings)
+    if spec.driven_by != CONTROLS and scene_io.control_empties(settings.controls):
+        found.append(f"The Controls are not used: {spec.label} follows the cage alone. To drive the plane with "
                      "the empties, pick Point to Point (or an MLS method), then Bind")
     cache = obj.modifiers.get(CACHE_MODIFIER)
     if cache is not None and cache.type == "MESH_CACHE" and cache.show_viewport:

@@ -22,8 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import distortion
-from ..core.binding import DERIVATIVE_METHODS
+from ..core import distortion, methods
 from . import runtime
 
 COLOR_ATTRIBUTE = "complex_deform_distortion"
@@ -42,7 +41,7 @@ def refresh(obj, item, key, targets=None, derivatives=None, moved=None) -> None:
     rest_xy = data.xyz[:, 0] + 1j * data.xyz[:, 1]
     if key is None:
         moved, scale = rest_xy, np.ones(rest_xy.size)
-    elif key[0].lower() in DERIVATIVE_METHODS:
+    elif methods.by_blender_id(key[0]).has_derivative:
         from .evaluate import build_deformer  # evaluate imports this module
 
         derivative = runtime.deformer(item, ("DERIVATIVE", *key), lambda: build_deformer(data, key, True))

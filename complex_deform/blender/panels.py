@@ -3,7 +3,8 @@ Bind/Unbind/Rebind, status."""
 
 import bpy
 
-from .properties import CAGE_METHODS, CONTROL_METHODS
+from ..core.methods import CONTROLS
+from .properties import method_spec
 
 
 class MeshObjectPanel:
@@ -44,16 +45,16 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         settings = context.object.complex_deform
-        method = settings.method
+        spec = method_spec(settings)
 
         layout.prop(settings, "enabled")
         layout.prop(settings, "method")
         layout.prop(settings, "cage")
-        if method in CONTROL_METHODS:
+        if spec.driven_by == CONTROLS:
             layout.prop(settings, "controls")
-        if method == "P2P":
-            layout.prop(settings, "smoothness")
-            layout.prop(settings, "exact_pins")
+        for parameter in spec.parameters:
+            layout.prop(settings, parameter.setting)
+        if spec.takes_control_rotation:
             layout.prop(settings, "use_control_rotation")
 
         row = layout.row(align=True)

@@ -6,32 +6,29 @@ this group and from the runtime cache, so showing it never writes to the
 scene (a write from a depsgraph handler would trigger another update).
 """
 
-import importlib.util
-
 import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
-from ..core import distortion
-from ..core.p2p import DEFAULT_SMOOTHNESS
+from ..core import distortion, methods
 from . import overlay, rest, runtime
 
-METHOD_ITEMS = [
-    ("CAUCHY_GREEN", "Cauchy-Green", "Cage: conformal, the paper's basic coordinates (Green coordinates in 2D)"),
-    ("SZEGO", "Szegő", "Cage: conformal, follows the cage more closely than Cauchy-Green"),
-    ("P2P", "Point to Point", "Control empties inside a cage: conformal, smooth and local"),
-    ("MLS_SIMILARITY", "MLS Similarity", "Control empties: moving least squares, similarity (baseline)"),
-    ("MLS_RIGID", "MLS Rigid", "Control empties: moving least squares, rigid (baseline)"),
-    ("MLS_AFFINE", "MLS Affine", "Control empties: moving least squares, affine (baseline)"),
-    ("MEAN_VALUE", "Mean Value", "Cage: mean-value coordinates, not conformal (baseline)"),
-]
-# Harmonic coordinates need SciPy, which Blender does not ship: offer the
-# method only where it works.  Last in the list, so the others keep their
-# stored indices either way.
-if importlib.util.find_spec("scipy") is not None:
-    METHOD_ITEMS.append(("HARMONIC", "Harmonic", "Cage: harmonic coordinates, not conformal (baseline)"))
+# Blender keeps only pointers into the strings a Method list callback returns:
+# every list handed out stays referenced here.
+_method_lists: dict[tuple, list] = {}
 
-CAGE_METHODS = {"CAUCHY_GREEN", "SZEGO", "MEAN_VALUE", "HARMONIC", "P2P"}
-CONTROL_METHODS = {"P2P", "MLS_SIMILARITY", "MLS_RIGID", "MLS_AFFINE"}
+
+def method_items(_settings=None, _context=None) -> list:
+    """The Method list: each registered method that can run here (Harmonic only with SciPy).
+
+    Items carry the method's stable number, so a stored Method keeps its meaning
+    whatever else is registered.
+    """
+    listed = tuple((s.blender_id, s.label, s.description, s.number) for s in methods.specs() if s.available)
+    return _method_lists.setdefault(listed, list(listed))
+
+
+def method_spec(settings) -> methods.MethodSpec:
+    return methods.by_blender_id(settings.method)
 
 
 def _is_curve(_self, obj):
@@ -75,21 +72,13 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         name="Controls", type=bpy.types.Collection,
         description="Collection of empties that drive the control-point methods (ordered by name)",
     )
-    method: EnumProperty(name="Method", items=METHOD_ITEMS, default="CAUCHY_GREEN", update=_refresh)
-    smoothness: FloatProperty(
-        name="Smoothness", default=DEFAULT_SMOOTHNESS, min=0.0, soft_max=0.001, precision=6, step=0.001,
-        description="Point to Point: trade-off between meeting the empties and keeping the map smooth "
-        "(scale-free; higher is smoother)",
-        options={"ANIMATABLE"}, update=_refresh,
-    )
-    exact_pins: BoolProperty(
-        name="Exact Pins", default=False, update=_refresh,
-        description="Point to Point: make the mesh pass exactly through every empty",
-    )
+    method: EnumProperty(name="Method", items=method_items, default=methods.get("cauchy_green").number,
+                         update=_refresh)
+    # ... and one property per method parameter, from the registry (see _add_parameter_properties).
     use_control_rotation: BoolProperty(
         name="Use Empty Rotation", default=False, update=_refresh,
-        description="Point to Point: each empty's rotation and scale about the plane's normal "
-        "also turn and scale the mesh around it",
+        description="Methods that take it (Point to Point): each empty's rotation and scale about the "
+        "plane's normal also turn and scale the mesh around it",
     )
     depth: FloatProperty(
         name="Depth", default=0.0, soft_min=-10.0, soft_max=10.0, step=100, options={"ANIMATABLE"},
@@ -130,6 +119,28 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
                            description="What has no visible effect in this set-up and why (one line each)")
 
 
+def _parameter_property(parameter: methods.Parameter):
+    common = dict(name=parameter.label, description=parameter.description, default=parameter.default,
+                  options={"ANIMATABLE"} if parameter.animatable else set(), update=_refresh)
+    if isinstance(parameter.default, bool):
+        return BoolProperty(**common)
+    limits = {key: value for key, value in (("min", parameter.minimum), ("soft_max", parameter.soft_maximum))
+              if value is not None}
+    return FloatProperty(precision=6, step=0.001, **limits, **common)
+
+
+def _add_parameter_properties(settings_class) -> None:
+    """A setting for each parameter of the registered methods (methods may share one, e.g. Smoothness)."""
+    seen = {}
+    for spec in methods.specs():
+        for parameter in spec.parameters:
+            if seen.setdefault(parameter.setting, parameter) != parameter:
+                raise ValueError(f"two methods define the setting {parameter.setting!r} differently")
+    for name, parameter in seen.items():
+        settings_class.__annotations__[name] = _parameter_property(parameter)
+
+
+_add_parameter_properties(ComplexDeformSettings)
 classes = (ComplexDeformControl, ComplexDeformSettings)
 
 

@@ -6,7 +6,8 @@ complex arrays (an ``(n, 2)`` real array is accepted too); a cage may be
 clockwise or counter-clockwise and columns follow the caller's vertex order.
 """
 
-from .binding import METHODS, Deformer, bind
+from . import methods
+from .binding import Deformer, bind
 from .cauchy_green import cauchy_green, cauchy_green_derivative
 from .harmonic import harmonic
 from .live import LiveDeformer, live
@@ -16,7 +17,7 @@ from .p2p import p2p_correction
 from .szego import szego_correction
 
 __all__ = [
-    "METHODS",
+    "methods",
     "Deformer",
     "bind",
     "cauchy_green",

@@ -2,7 +2,9 @@
 
 ``bind`` precomputes the one matrix a frame needs (``m x n`` for cage
 methods, ``m x p`` for control-point methods) and returns a deformer whose
-``deform(targets)`` is one matrix-vector product.
+``deform(targets)`` is one matrix-vector product.  Which methods exist, and
+what each needs, is ``core.methods``' registry; the built-in methods'
+builders are here and registered at the end of this module.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
+from . import methods
+from .methods import CAGE, CONTROLS, MethodSpec, Parameter
+from .p2p import DEFAULT_SMOOTHNESS
 from .geometry import (
     BOUNDARY_TOL,
     Cage,
@@ -23,11 +28,6 @@ from .geometry import (
     outside_error,
     polygon_scale,
 )
-
-CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
-CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
-METHODS = CAGE_METHODS + CONTROL_METHODS
-DERIVATIVE_METHODS = ("cauchy_green", "szego", "p2p")
 
 # The largest matrix a bind may store unless the caller raises the limit.
 DEFAULT_MEMORY_LIMIT = 1 << 30
@@ -71,7 +71,7 @@ class Deformer:
         if values.size != count:
             raise ValueError(
                 f"{name}: expected {count} value(s), one per "
-                f"{'cage vertex' if self.method in CAGE_METHODS else 'control point'}"
+                f"{'cage vertex' if methods.get(self.method).driven_by == CAGE else 'control point'}"
                 f", got {values.size}"
             )
         return values
@@ -175,7 +175,7 @@ def bind(
 ) -> Deformer:
     """Precompute a deformer for ``points`` inside ``cage``.
 
-    ``method`` is one of ``METHODS``.  Cage methods take targets for the
+    ``method`` is a key of ``core.methods`` (``methods.keys()``).  Cage methods take targets for the
     cage vertices (in the caller's order); control methods take targets for
     ``control_points``.  Extra ``params`` go to the method: ``smoothness``,
     ``samples_per_edge``, ``exact`` and ``derivative_targets`` for P2P,
@@ -188,17 +188,15 @@ def bind(
     then returns ``g'`` at the points, whose modulus is the local scale and
     whose argument the local rotation (zero where the map folds).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    spec = methods.get(method)
     started = time.perf_counter()
     complex_dtype, real_dtype = _storage_dtypes(dtype)
     z = as_points(points, "points")
-    needs_cage = method in CAGE_METHODS or method == "p2p"
-    cage = make_cage(cage) if (needs_cage or cage is not None) else None
+    cage = make_cage(cage) if (spec.needs_cage or cage is not None) else None
     if method == "mean_value" and not allow_outside:
         check_inside(cage, z, "points")  # Cauchy–Green methods check on the way, harmonic itself
     controls = None
-    if method in CONTROL_METHODS:
+    if spec.driven_by == CONTROLS:
         controls = as_points([] if control_points is None else control_points, "control_points")
         scale = cage.scale if cage is not None else _points_scale(controls, z)
         check_distinct(controls, scale, "control_points")
@@ -207,13 +205,13 @@ def bind(
     elif control_points is not None:
         raise ValueError(f"control_points: the {method} method is driven by the cage alone")
 
-    if derivative and method not in DERIVATIVE_METHODS:
+    if derivative and not spec.has_derivative:
+        with_derivative = ", ".join(s.key for s in methods.specs() if s.has_derivative)
         raise ValueError(
-            f"derivative: only {', '.join(DERIVATIVE_METHODS)} are holomorphic maps "
+            f"derivative: only {with_derivative} are holomorphic maps "
             f"with derivative coordinates, not {method}"
         )
-    builder = _BUILDERS[method]
-    deformer = builder(
+    deformer = spec.build(
         cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,
         real_dtype=real_dtype, memory_limit=memory_limit, allow_outside=allow_outside,
         derivative=derivative, params=params,
@@ -323,13 +321,35 @@ def _bind_real(name):
     return build
 
 
-_BUILDERS = {
-    "cauchy_green": _bind_cauchy_green,
-    "szego": _bind_szego,
-    "p2p": _bind_p2p,
-    "mls_similarity": _bind_mls("similarity"),
-    "mls_rigid": _bind_mls("rigid"),
-    "mls_affine": _bind_mls("affine"),
-    "mean_value": _bind_real("mean_value"),
-    "harmonic": _bind_real("harmonic"),
-}
+# --- the built-in methods ---------------------------------------------------
+
+SMOOTHNESS = Parameter(
+    "smoothness", "Smoothness", default=DEFAULT_SMOOTHNESS, minimum=0.0, soft_maximum=1e-3, animatable=True,
+    description="Trade-off between meeting the empties and keeping the map smooth (scale-free; higher is "
+    "smoother)",
+)
+EXACT_PINS = Parameter(
+    "exact", "Exact Pins", default=False, ui_name="exact_pins",
+    description="Make the mesh pass exactly through every empty",
+)
+
+for _spec in (
+    MethodSpec("cauchy_green", "Cauchy-Green", "Cage: conformal, the paper's basic coordinates (Green "
+               "coordinates in 2D)", 0, CAGE, _bind_cauchy_green, conformal=True, has_derivative=True),
+    MethodSpec("szego", "Szegő", "Cage: conformal, follows the cage more closely than Cauchy-Green", 1, CAGE,
+               _bind_szego, conformal=True, has_derivative=True),
+    MethodSpec("p2p", "Point to Point", "Control empties inside a cage: conformal, smooth and local", 2, CONTROLS,
+               _bind_p2p, conformal=True, has_derivative=True, takes_control_rotation=True,
+               parameters=(SMOOTHNESS, EXACT_PINS)),
+    MethodSpec("mls_similarity", "MLS Similarity", "Control empties: moving least squares, similarity (baseline)",
+               3, CONTROLS, _bind_mls("similarity"), needs_cage=False),
+    MethodSpec("mls_rigid", "MLS Rigid", "Control empties: moving least squares, rigid (baseline)", 4, CONTROLS,
+               _bind_mls("rigid"), needs_cage=False, linear=False),
+    MethodSpec("mls_affine", "MLS Affine", "Control empties: moving least squares, affine (baseline)", 5,
+               CONTROLS, _bind_mls("affine"), needs_cage=False),
+    MethodSpec("mean_value", "Mean Value", "Cage: mean-value coordinates, not conformal (baseline)", 6, CAGE,
+               _bind_real("mean_value")),
+    MethodSpec("harmonic", "Harmonic", "Cage: harmonic coordinates, not conformal (baseline; needs SciPy)", 7,
+               CAGE, _bind_real("harmonic"), requires="scipy"),
+):
+    methods.register(_spec)

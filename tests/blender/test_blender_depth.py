@@ -14,7 +14,8 @@ SIZE = 32  # rendered pixels per side; the camera sees [-2, 2]^2
 def _emission(name, rgb):
     material = bpy.data.materials.new(name)
     material.diffuse_color = (*rgb, 1.0)  # what Workbench shows
-    material.use_nodes = True
+    if material.node_tree is None:  # 4.2 to 4.5; from 5.0 every material has its node tree
+        material.use_nodes = True
     nodes = material.node_tree.nodes
     nodes.clear()
     emission, output = nodes.new("ShaderNodeEmission"), nodes.new("ShaderNodeOutputMaterial")

@@ -14,8 +14,7 @@ SCRIPT = textwrap.dedent("""
     import bpy
     from mathutils import Vector
 
-    listed = [item.identifier for item in
-              bpy.types.Object.bl_rna.properties["complex_deform"].fixed_type.properties["method"].enum_items]
+    listed = [item[0] for item in ext.blender.properties.method_items()]  # what the Method list shows
     moved = {{}}
     for method in listed:
         bpy.ops.wm.read_homefile(use_empty=True)

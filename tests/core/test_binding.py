@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from complex_deform.core import METHODS, bind, cauchy_green, p2p_correction
+from complex_deform.core import bind, cauchy_green, methods, p2p_correction
 from polygons import interior_points, u_shape
 
 RNG = np.random.default_rng(5)
 CAGE = u_shape(6)
 POINTS = interior_points(RNG, CAGE, 300)
 CONTROLS = np.array([0.65 + 1.8j, 0.65 + 0.25j, 1.5 + 0.2j, 2.35 + 0.25j, 2.35 + 1.8j])
-CONTROL_METHODS = {"p2p", "mls_similarity", "mls_rigid", "mls_affine"}
+CONTROL_METHODS = {spec.key for spec in methods.specs() if spec.driven_by == methods.CONTROLS}
 
 
 def bind_method(method, **kwargs):
@@ -18,7 +18,7 @@ def bind_method(method, **kwargs):
     return bind(method, CAGE, POINTS, control_points=controls, **kwargs)
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", methods.keys())
 @pytest.mark.parametrize("dtype, tolerance", [(np.complex64, 2e-6), (np.complex128, 1e-10)])
 def test_rest_targets_give_the_identity(method, dtype, tolerance):
     deformer = bind_method(method, dtype=dtype)
