@@ -25,9 +25,9 @@ from .geometry import (
 )
 
 CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
-CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
+CONTROL_METHODS = ("p2p", "p2p_rigid", "mls_similarity", "mls_rigid", "mls_affine")
 METHODS = CAGE_METHODS + CONTROL_METHODS
-DERIVATIVE_METHODS = ("cauchy_green", "szego", "p2p")
+DERIVATIVE_METHODS = ("cauchy_green", "szego", "p2p", "p2p_rigid")
 
 # The largest matrix a bind may store unless the caller raises the limit.
 DEFAULT_MEMORY_LIMIT = 1 << 30
@@ -193,7 +193,7 @@ def bind(
     started = time.perf_counter()
     complex_dtype, real_dtype = _storage_dtypes(dtype)
     z = as_points(points, "points")
-    needs_cage = method in CAGE_METHODS or method == "p2p"
+    needs_cage = method in CAGE_METHODS or method in ("p2p", "p2p_rigid")
     cage = make_cage(cage) if (needs_cage or cage is not None) else None
     if method == "mean_value" and not allow_outside:
         check_inside(cage, z, "points")  # Cauchy–Green methods check on the way, harmonic itself
@@ -323,10 +323,17 @@ def _bind_real(name):
     return build
 
 
+def _bind_p2p_rigid(**kwargs):
+    from .p2p_rigid import bind_p2p_rigid  # it builds on this module
+
+    return bind_p2p_rigid(**kwargs)
+
+
 _BUILDERS = {
     "cauchy_green": _bind_cauchy_green,
     "szego": _bind_szego,
     "p2p": _bind_p2p,
+    "p2p_rigid": _bind_p2p_rigid,
     "mls_similarity": _bind_mls("similarity"),
     "mls_rigid": _bind_mls("rigid"),
     "mls_affine": _bind_mls("affine"),

@@ -1,0 +1,454 @@
+"""Point-to-point as-rigid-as-possible harmonic maps in Cauchy–Green space ("p2p_rigid").
+
+A conformal map cannot stretch one way without the other (log|g'| and arg g'
+are harmonic conjugates), so P2P inflates a dragged limb.  Here the map is
+harmonic, ``f = Phi + conj(Psi)`` with ``Phi = C u`` and ``Psi = C v`` given
+by the Cauchy–Green coordinates ``C`` of the cage, so it knows the shape as
+P2P does.  Its Jacobian has singular values ``|Phi'| +- |Psi'|`` and it is
+locally injective while ``|Psi'| < |Phi'|`` (Chen & Weber 2015).  With
+``w = conj(v)``, ``f = C u + conj(C) w`` is complex-linear in ``x = (u, w)``.
+
+Energy, every term scaling as length^2 under ``z -> s z`` (so the parameters
+are scale-free; ``L = sqrt(area)``)::
+
+    E =  sum_k |f(r_k) - t_k|^2                                 pins (or exact)
+       + rigidity^2 sum_i a_i (|Phi'(s_i) - R_i|^2 + |Psi'(s_i)|^2)  ARAP, interior samples
+       + (smoothness L^1.5)^2 int_boundary |Phi''|^2 + |Psi''|^2 ds  as P2P
+       + (derivative_weight L)^2 sum_fixed |Phi'(r_k) - d_k|^2       Fixed rotations
+
+``|J - R|_F^2 = 2 (|Phi' - R|^2 + |Psi'|^2)`` for a rotation ``R``: the
+anti-conformal part is orthogonal to every rotation, so the closest rotation
+(the local step) is ``Phi' / |Phi'|``.  The global step is a fixed linear
+least-squares problem, reduced at bind by one QR of the ``Phi`` rows (the
+``Psi`` rows are their conjugates) and a second QR of the ``2n``-column
+reduced system; a frame iterates local and global steps on ``S`` samples
+(products of ``S x 2n`` matrices), warm-started from the previous frame,
+until the energy changes by less than ``tolerance`` relative, then evaluates
+the mesh with one complex64 product by ``[C; C']``.
+
+Fold-free: ``|Psi'| <= MAX_DILATATION |Phi'|`` is checked at every mesh
+vertex.  A pose that breaks it is replaced by the furthest state on the
+segment from the last accepted one that keeps it (the map is linear in
+``x``, so each vertex gives a quadratic in the step), and ``message`` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .binding import BOUNDARY_TOL, CallableDeformer, _check_memory, _no_params
+from .cauchy_green import TWO_PI_I, _coordinates_chunk, _derivative_chunk, _edge_logs, _vertex_limits, map_chunks
+from .geometry import boundary_projection, outside_error, winding_numbers
+from .p2p import DEFAULT_SMOOTHNESS, DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, _positive_number, _smoothness_rows
+
+DEFAULT_RIGIDITY = 0.05
+DEFAULT_SAMPLES = 400
+DEFAULT_TOLERANCE = 1e-3
+DEFAULT_MAX_ITERATIONS = 60
+# Steps of history in the Anderson extrapolation.
+ANDERSON_DEPTH = 5
+# The largest |Psi'| / |Phi'| a mesh vertex may reach (1 is a fold).
+MAX_DILATATION = 0.95
+FOLD_MESSAGE = "could not reach this pose without folding; kept the nearest fold-free shape"
+PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
+          "derivative_weight", "tolerance", "max_iterations")
+
+
+def interior_samples(cage, count: int):
+    """A square grid of about ``count`` points inside the cage and the area each stands for."""
+    h = np.sqrt(cage.area / count)
+    v = cage.vertices
+    x = np.arange(v.real.min() + h / 2, v.real.max(), h)
+    y = np.arange(v.imag.min() + h / 2, v.imag.max(), h)
+    grid = (x[None, :] + 1j * y[:, None]).ravel()
+    grid = grid[winding_numbers(v, grid) != 0]
+    # Off the boundary by a little: the derivative coordinates are singular at vertices.
+    grid = grid[boundary_projection(v, grid)[0] > 0.05 * h]
+    return grid, np.full(grid.size, h * h)
+
+
+def _values_and_derivatives(cage, z):
+    """Cauchy–Green rows and derivative rows of a chunk from one pass of edge logs.
+
+    A point on a cage vertex, where the derivative is singular, gets the
+    derivative a hair inside along the vertex's bisector.
+    """
+    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
+    per_edge = L / cage.edges[None, :]
+    D = (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I
+    L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
+    C = B_next * L
+    to_next = B * L
+    C[:, 1:] -= to_next[:, :-1]
+    C[:, 0] -= to_next[:, -1]
+    if rows.size:
+        C[rows, vertex] += _vertex_limits(cage, vertex) / TWO_PI_I
+        previous = cage.vertices[vertex - 1] - cage.vertices[vertex]
+        following = cage.vertices[(vertex + 1) % cage.n] - cage.vertices[vertex]
+        theta = np.mod(np.angle(previous / following), 2 * np.pi)
+        inward = following / np.abs(following) * np.exp(0.5j * theta)
+        D[rows] = _derivative_chunk(cage, z[rows] + 1e-6 * cage.scale * inward, 1)[0]
+    return C, D, winding
+
+
+def _mesh_matrices(cage, z, dtype, allow_outside):
+    """``(2, m, n)``: Cauchy–Green rows and derivative rows at the mesh points, and
+    which points are inside (the fold check skips the others)."""
+    out = np.empty((2, z.size, cage.n), dtype=dtype)
+
+    def work(points, rows):
+        out[0, rows], out[1, rows], winding = _values_and_derivatives(cage, points)
+        return winding
+
+    winding = map_chunks(cage, z, work, np.empty(z.size))
+    inside = winding >= 0.5
+    outside = np.flatnonzero(~inside)
+    if outside.size:
+        # A rounding error outside gets the boundary value, as in every method.
+        distance, nearest = boundary_projection(cage.vertices, z[outside])
+        near = distance <= BOUNDARY_TOL * cage.scale
+        if near.any():
+            rows = outside[near]
+            out[0, rows], out[1, rows], _ = _values_and_derivatives(cage, nearest[near])
+            inside[rows] = True
+        if not allow_outside and not inside.all():
+            raise outside_error("points", z, np.flatnonzero(~inside))
+    return out, inside
+
+
+def _rotations(phi):
+    """The local step: the rotation closest to each Jacobian is ``Phi' / |Phi'|`` (1 where it vanishes)."""
+    length = np.abs(phi)
+    return np.where(length > 0, phi / np.where(length > 0, length, 1.0), 1.0)
+
+
+def _rotation_change(before, after):
+    """The rotation (unit complex number) that best maps the centred ``before`` onto ``after``."""
+    turn = np.vdot(before - before.mean(), after - after.mean())
+    return turn / abs(turn) if abs(turn) > 0 else 1.0
+
+
+def _anderson(starts, images):
+    """Anderson's next start from the last steps ``s_j -> G(s_j)``: the combination of the
+    images whose combined residual ``G(s) - s`` is least."""
+    S, G = np.array(starts), np.array(images)
+    F = G - S
+    gamma = np.linalg.lstsq(np.diff(F, axis=0).T, F[-1], rcond=None)[0]
+    return G[-1] - np.diff(G, axis=0).T @ gamma
+
+
+@dataclass
+class FrameStatus:
+    """What the last solve did: iterations, energy per iteration, fold back-off."""
+
+    iterations: int = 0
+    energies: list = field(default_factory=list)
+    converged: bool = True
+    step: float = 1.0  # the fraction of the way to the solution that was kept
+    message: str = ""
+
+    @property
+    def folded(self) -> bool:
+        return self.step < 1.0
+
+
+class RigidP2P:
+    """The bound solver: reduced operators at bind, local–global iterations per frame.
+
+    Everything is in the cage's internal (counter-clockwise) order and
+    relative to ``origin``; ``x = (u, w)`` holds ``Phi = C u``, ``Psi = C conj(w)``.
+    """
+
+    def __init__(self, cage, controls, z, *, rigidity=DEFAULT_RIGIDITY, smoothness=DEFAULT_SMOOTHNESS,
+                 samples=DEFAULT_SAMPLES, samples_per_edge=DEFAULT_SAMPLES_PER_EDGE, exact=False,
+                 derivative_targets=None, derivative_weight=1.0, tolerance=DEFAULT_TOLERANCE,
+                 max_iterations=DEFAULT_MAX_ITERATIONS, dtype=np.complex64, allow_outside=False):
+        self.rigidity = _positive_number(rigidity, "rigidity")
+        smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
+        derivative_weight = _positive_number(derivative_weight, "derivative_weight")
+        self.tolerance = _positive_number(tolerance, "tolerance")
+        count = _positive_number(samples, "samples")
+        if count != int(count) or count < 16:
+            raise ValueError(f"samples must be a whole number >= 16, got {samples!r}")
+        max_iterations = _positive_number(max_iterations, "max_iterations")
+        if max_iterations != int(max_iterations):
+            raise ValueError(f"max_iterations must be a whole number >= 1, got {max_iterations!r}")
+        self.max_iterations = int(max_iterations)
+        self.exact = bool(exact)
+        self.cage = cage
+        self.controls = controls
+        self.index = _derivative_indices(derivative_targets, controls.size)
+        self.dtype = np.dtype(dtype)
+        self.z = z
+        self.status = FrameStatus()
+        self._mesh, self._checked = _mesh_matrices(cage, z, self.dtype, allow_outside)
+        self._m, n = z.size, cage.n
+        if controls.size == 0:
+            self._reset_state()
+            return
+        samples_at, areas = interior_samples(cage, int(count))
+        self.samples, self.areas = samples_at, areas
+        root = self.rigidity * np.sqrt(areas)
+        D, _ = _derivative_chunk(cage, samples_at, 1)
+        L = cage.length
+        base = [root[:, None] * D]
+        if smoothness > 0:
+            base.append(smoothness * L ** 1.5 * _smoothness_rows(cage, samples_per_edge))
+        Q0, R0 = np.linalg.qr(np.vstack(base))
+        # y = W R: the Phi-sample rows' right-hand side in the reduced space.
+        W = Q0[:samples_at.size].conj().T * root[None, :]
+        self._total_area_term = float(np.sum(root ** 2))
+
+        # The reduced system in x = (u, w): rows [R0 0], [0 conj R0], pins, Fixed rotations, gauge.
+        p, q = controls.size, self.index.size
+        pins, _ = _coordinates_chunk(cage, controls)
+        E = np.hstack([pins, pins.conj()])
+        zeros = np.zeros((n, n), complex)
+        mu = derivative_weight * L
+        Dr = mu * _derivative_chunk(cage, controls[self.index], 1)[0] if q else np.zeros((0, n))
+        # f is unchanged by (u, w) + c (1, -1); this row picks mean(w) = 0.
+        gauge = np.concatenate([np.zeros(n), np.full(n, 1.0 / np.sqrt(n))])[None, :]
+        rows = [np.hstack([R0, zeros]), np.hstack([zeros, R0.conj()])]
+        rows += [np.hstack([Dr, np.zeros((q, n))]), gauge]
+        if not self.exact:
+            rows.insert(2, E)
+        A = np.vstack(rows)
+        # Right-hand side b = [y; 0; (t); mu d; 0] = Y y + Tt [t; d] (t only in the soft case).
+        nb = A.shape[0]
+        k_t = p + q
+        rhs_t = np.zeros((nb, k_t), complex)
+        at = 2 * n
+        if not self.exact:
+            rhs_t[at:at + p, :p] = np.eye(p)
+            at += p
+        rhs_t[at:at + q, p:] = mu * np.eye(q)
+        if self.exact:
+            if p > 2 * n - 2:
+                raise ValueError(
+                    f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
+                    "controls, a finer cage or turn exact pins off"
+                )
+            Qc, Rc = np.linalg.qr(E.conj().T, mode="complete")
+            Xp = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)  # x_p = Xp t meets E x = t
+            Z = Qc[:, p:]
+            P = A @ Xp  # subtracted from b
+            rhs_t[:, :p] -= P
+        else:
+            Xp = np.zeros((2 * n, p), complex)
+            Z = np.eye(2 * n)
+        Q, R = np.linalg.qr(A @ Z)
+        T = Z @ np.linalg.inv(R)  # x = T z + Xp t, z = Q^H b
+        Qy = Q[:n].conj().T  # (k, n)
+        self._H = Qy @ W  # z = H R + Zt [t; d]
+        self._Zt = Q.conj().T @ rhs_t
+        self._T = T
+        self._Xt = np.hstack([Xp, np.zeros((2 * n, q))])
+        self._F = D @ T[:n]  # Phi'(samples) = F z + Dx [t; d]
+        self._Dx = D @ self._Xt[:n]
+        # Energy = area + |rest_t|^2 - 2 Re(h^H R) - |z|^2 with h = W^H (P_y t) (exact pins only).
+        self._rhs_rest = rhs_t[n:]
+        self._Ht = W.conj().T @ (-rhs_t[:n]) if self.exact else None
+        self._Pyy = -rhs_t[:n]
+        self._reset_state()
+
+    @property
+    def nbytes(self) -> int:
+        solver = [getattr(self, name, None) for name in ("_H", "_F", "_T", "_Zt", "_Dx")]
+        return int(self._mesh.nbytes + sum(a.nbytes for a in solver if a is not None))
+
+    def _reset_state(self):
+        """Back to the rest pose (the identity)."""
+        n = self.cage.n
+        self._x = np.concatenate([self.cage.vertices, np.zeros(n)])
+        self._phi_samples = np.ones(getattr(self, "samples", np.zeros(0)).size, complex)
+        self._positions = self.z.astype(np.complex128)
+        self._phi = np.ones(self._m, complex)
+        self._psi = np.zeros(self._m, complex)
+        self._targets = self.controls - self.controls.mean() if self.controls.size else self.controls
+
+    reset = _reset_state
+
+    def _iterate(self, t):
+        """Local–global iterations from the current state, Anderson-accelerated.
+
+        ``G(s) = H rot(F s + phi_t) + z_t`` is one local and one global step
+        in the reduced variable ``z``.  Anderson's extrapolation of the last
+        few steps (Peng et al. 2018, "Anderson acceleration for geometry
+        optimization") is kept only when its step lowers the energy, so the
+        recorded energies ``E(x_k, R_k)`` decrease monotonically; otherwise
+        a plain step is taken.  Returns ``x``, ``Phi'`` at the samples, the
+        energies and whether the relative change fell below ``tolerance``.
+        """
+        zt = self._Zt @ t
+        phi_t = self._Dx @ t
+        rest = self._rhs_rest @ t
+        constant = self._total_area_term + float(np.vdot(rest, rest).real)
+        h = None
+        if self._Ht is not None:
+            Py = self._Pyy @ t
+            h = self._Ht @ t
+            constant += float(np.vdot(Py, Py).real)
+
+        def global_step(phi):
+            R = _rotations(phi)
+            z = self._H @ R + zt
+            energy = constant - float(np.vdot(z, z).real)
+            if h is not None:
+                energy -= 2.0 * float(np.vdot(h, R).real)
+            return z, max(energy, 0.0)
+
+        # Warm start from the last frame, or from it turned by the pins' best-fitting
+        # rotation change (exact for a rigid motion), whichever has the lower energy.
+        z, energy = global_step(self._phi_samples)
+        turn = _rotation_change(self._targets, t[:self.controls.size])
+        if turn != 1:
+            turned, value = global_step(self._phi_samples * turn)
+            if value < energy:
+                z, energy = turned, value
+        energies = [energy]
+        floor = 1e-15 * constant
+        starts, images = [], []  # Anderson history: s_j and G(s_j)
+        converged = energy <= floor
+        evaluations = 1
+        while not converged and evaluations < self.max_iterations:
+            start = _anderson(starts, images) if len(starts) >= 2 else z
+            image, value = global_step(self._F @ start + phi_t)
+            evaluations += 1
+            if value > energy and start is not z:
+                starts, images = [], []  # the extrapolation overshot: take the plain step
+                start = z
+                image, value = global_step(self._F @ start + phi_t)
+                evaluations += 1
+            starts.append(start)
+            images.append(image)
+            del starts[:-ANDERSON_DEPTH], images[:-ANDERSON_DEPTH]
+            converged = value <= floor or energy - value <= self.tolerance * value
+            z, energy = image, value
+            energies.append(energy)
+        x = self._T @ z + self._Xt @ t
+        return x, self._F @ z + phi_t, energies, converged
+
+    def _fold_step(self, phi, psi) -> float:
+        """The largest step in [0, 1] from the accepted state that keeps every checked vertex's
+        ``|Psi'| <= MAX_DILATATION |Phi'|`` (each vertex: a quadratic in the step)."""
+        k2 = MAX_DILATATION ** 2
+        rows = self._checked
+        a0, b0 = self._phi[rows], self._psi[rows]
+        da, db = phi[rows] - a0, psi[rows] - b0
+        gamma = k2 * np.abs(a0) ** 2 - np.abs(b0) ** 2
+        beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
+        alpha = k2 * np.abs(da) ** 2 - np.abs(db) ** 2
+        bad = k2 * np.abs(phi[rows]) ** 2 - np.abs(psi[rows]) ** 2 < 0
+        if not bad.any():
+            return 1.0
+        alpha, beta, gamma = alpha[bad], beta[bad], np.maximum(gamma[bad], 0.0)
+        # q(s) = alpha s^2 + 2 beta s + gamma: q(0) >= 0 > q(1); the first root in (0, 1].
+        disc = np.sqrt(np.maximum(beta * beta - alpha * gamma, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            big = -(beta + np.copysign(disc, beta))
+            roots = np.stack([big / alpha, gamma / big])
+        roots = np.where((roots >= 0) & (roots <= 1) & np.isfinite(roots), roots, np.inf)
+        first = roots.min(axis=0)
+        first = np.where(np.isfinite(first), first, 0.0)
+        return float(max(0.0, 0.99 * first.min()))
+
+    def solve(self, targets, derivatives):
+        """Solve one frame; returns positions, ``Phi'`` and ``Psi'`` at the mesh points."""
+        if self.controls.size == 0:
+            self.status = FrameStatus()
+            return self._positions, self._phi, self._psi
+        shift = targets.mean()
+        t = np.concatenate([targets - shift, derivatives])
+        # Solved relative to the targets' mean (the map is translation-equivariant), stored absolute.
+        x, phi_samples, energies, converged = self._iterate(t.astype(complex))
+        n = self.cage.n
+        x[:n] += shift  # C 1 = 1
+        V = np.stack([x[:n], np.conj(x[n:])], axis=1).astype(self._mesh.dtype)
+        Y = (self._mesh.reshape(2 * self._m, n) @ V).astype(np.complex128)
+        positions = Y[:self._m, 0] + np.conj(Y[:self._m, 1])
+        phi, psi = Y[self._m:, 0], Y[self._m:, 1]
+        step = self._fold_step(phi, psi)
+        message = ""
+        if step < 1.0:
+            message = FOLD_MESSAGE
+            x = self._x + step * (x - self._x)
+            phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
+            positions = self._positions + step * (positions - self._positions)
+            phi = self._phi + step * (phi - self._phi)
+            psi = self._psi + step * (psi - self._psi)
+        self._x, self._phi_samples = x, phi_samples
+        self._targets = self._targets + step * (t[:targets.size] - self._targets)
+        self._positions, self._phi, self._psi = positions, phi, psi
+        self.status = FrameStatus(len(energies), energies, converged, step, message)
+        return positions, phi, psi
+
+    def coefficients(self):
+        """``(u, v)`` of the last frame, internal order: ``f = C u + conj(C v)``."""
+        n = self.cage.n
+        return self._x[:n].copy(), np.conj(self._x[n:])
+
+
+@dataclass
+class RigidDeformer(CallableDeformer):
+    """A bound P2P Rigid map; ``deform`` solves a frame (not linear in the targets).
+
+    ``singular_values`` gives ``|Phi'| + |Psi'|`` and ``|Phi'| - |Psi'|`` per
+    point (the second is negative where a map folds); ``status`` and
+    ``message`` say how the last frame went.
+    """
+
+    derivative: bool = False
+
+    @property
+    def status(self) -> FrameStatus:
+        return self.engine.status
+
+    @property
+    def message(self) -> str:
+        return self.engine.status.message
+
+    def reset(self) -> None:
+        """Forget the previous frame (the next solve starts from the rest pose)."""
+        self.engine.reset()
+
+    def _solve(self, targets, derivatives):
+        values = self._check_targets(targets, self.n_targets, "targets")
+        if self.n_derivatives:
+            d = self.rest_derivatives if derivatives is None else derivatives
+            d = self._check_targets(d, self.n_derivatives, "derivatives")
+        else:
+            if derivatives is not None:
+                raise ValueError(
+                    "derivatives: this deformer was bound without derivative_targets; "
+                    "rebind with derivative_targets (Fixed rotation) to constrain rotation"
+                )
+            d = np.zeros(0, complex)
+        return self.engine.solve(values, d)
+
+    def deform(self, targets, derivatives=None) -> np.ndarray:
+        """Deformed points, or ``Phi'`` (the conformal part ``f_z``) when bound with ``derivative=True``."""
+        positions, phi, _ = self._solve(targets, derivatives)
+        return (phi if self.derivative else positions).astype(self.engine.dtype)
+
+    def singular_values(self, targets=None, derivatives=None) -> np.ndarray:
+        """``(m, 2)``: the Jacobian's singular values per point, larger first; solves a frame
+        for ``targets`` if given, else reports the last one."""
+        if targets is not None:
+            self._solve(targets, derivatives)
+        phi, psi = np.abs(self.engine._phi), np.abs(self.engine._psi)
+        return np.stack([phi + psi, phi - psi], axis=1)
+
+
+def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative,
+                   params, **_):
+    """The ``bind`` builder for ``"p2p_rigid"``."""
+    _no_params("p2p_rigid", params, PARAMS)
+    _check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
+    engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, **params)
+    q = engine.index.size
+    return RigidDeformer(
+        "p2p_rigid", np.zeros((z.size, 0), complex_dtype), controls, n_derivatives=q,
+        rest_derivatives=np.ones(q, complex), engine=engine, derivative=derivative,
+    )
