@@ -48,6 +48,21 @@ def _derivative_indices(derivative_targets, p: int) -> np.ndarray:
     return index
 
 
+def fixed_rotations(fixed_angles):
+    """Per-control rotation settings as ``(derivative_targets, derivatives)``.
+
+    ``fixed_angles[k]`` is the angle (radians, about the plane normal) that
+    control ``k`` imposes, or NaN for Auto: the map chooses the rotation
+    there, so an unrotated control in Auto pins no angle.  Bind with the
+    returned boolean mask and pass the unit derivatives to ``deform``.
+    """
+    angles = np.asarray(fixed_angles, dtype=np.float64).ravel()
+    if np.isinf(angles).any():
+        raise ValueError("fixed_angles: angles must be finite (NaN means Auto, the rotation is free)")
+    fixed = ~np.isnan(angles)
+    return fixed, np.exp(1j * angles[fixed])
+
+
 def _positive_number(value, name: str, allow_zero: bool = False) -> float:
     try:
         number = float(value)

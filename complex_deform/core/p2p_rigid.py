@@ -340,19 +340,19 @@ class RigidP2P:
         gamma = k2 * np.abs(a0) ** 2 - np.abs(b0) ** 2
         beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
         alpha = k2 * np.abs(da) ** 2 - np.abs(db) ** 2
-        bad = k2 * np.abs(phi[rows]) ** 2 - np.abs(psi[rows]) ** 2 < 0
-        if not bad.any():
-            return 1.0
-        alpha, beta, gamma = alpha[bad], beta[bad], np.maximum(gamma[bad], 0.0)
-        # q(s) = alpha s^2 + 2 beta s + gamma: q(0) >= 0 > q(1); the first root in (0, 1].
+        gamma = np.maximum(gamma, 0.0)
+        # q(s) = alpha s^2 + 2 beta s + gamma >= 0 at s = 0; the step stops short of the
+        # first root in (0, 1] of any vertex (one that dips and recovers counts too).
         disc = np.sqrt(np.maximum(beta * beta - alpha * gamma, 0.0))
         with np.errstate(divide="ignore", invalid="ignore"):
             big = -(beta + np.copysign(disc, beta))
             roots = np.stack([big / alpha, gamma / big])
-        roots = np.where((roots >= 0) & (roots <= 1) & np.isfinite(roots), roots, np.inf)
-        first = roots.min(axis=0)
-        first = np.where(np.isfinite(first), first, 0.0)
-        return float(max(0.0, 0.99 * first.min()))
+        real = beta * beta >= alpha * gamma
+        roots = np.where(real & (roots >= 0) & (roots <= 1) & np.isfinite(roots), roots, np.inf)
+        first = roots.min()
+        if not np.isfinite(first):
+            return 1.0
+        return float(max(0.0, 0.99 * first))
 
     def solve(self, targets, derivatives):
         """Solve one frame; returns positions, ``Phi'`` and ``Psi'`` at the mesh points."""

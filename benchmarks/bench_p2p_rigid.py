@@ -1,0 +1,195 @@
+"""P2P Rigid benchmark: frame and bind times against P2P, and a quality table.
+
+    python -m benchmarks.bench_p2p_rigid [--quick]
+
+Speed (issue #10's targets): a playback frame (solve + deform, warm-started
+from the previous frame) at the paper's size (12000 vertices, 272-point cage,
+26 controls) and at the Add Cage default (4000, 24, 6), medians beside P2P's
+frame and bind in the same process.  Quality: on a limb swung 90 degrees, a
+limb pulled 25 % longer and a fin dragged far, the singular values of the
+Jacobian over the area (a uniform grid inside the shape) and the pin error,
+for P2P, P2P Rigid and MLS Rigid.  The poses are shared with the tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from benchmarks.bench_core import controls_inside, lady_cage, median_seconds, points_inside
+from complex_deform.core import bind
+from complex_deform.core.geometry import winding_numbers
+
+
+def densify(outline, step: float) -> np.ndarray:
+    """A polygon through ``outline`` with vertices about ``step`` apart."""
+    points = []
+    for a, b in zip(outline, outline[1:] + outline[:1]):
+        k = max(1, int(np.ceil(abs(b - a) / step)))
+        points.extend(a + (b - a) * np.arange(k) / k)
+    return np.array(points)
+
+
+def grid_inside(cage: np.ndarray, h: float) -> np.ndarray:
+    """A square grid of spacing ``h`` inside the cage: its points stand for equal areas."""
+    # Offset by a little more than half a cell so that no point lands on a cage vertex.
+    x = np.arange(cage.real.min() + 0.53 * h, cage.real.max(), h)
+    y = np.arange(cage.imag.min() + 0.47 * h, cage.imag.max(), h)
+    grid = (x[None, :] + 1j * y[:, None]).ravel()
+    return grid[winding_numbers(cage, grid) != 0]
+
+
+def turn(points, centre, angle):
+    return centre + (points - centre) * np.exp(1j * angle)
+
+
+class Pose:
+    """A cage, controls, their targets and a grid of mesh points."""
+
+    def __init__(self, name, outline, step, controls, targets):
+        self.name = name
+        self.cage = densify(outline, step)
+        self.controls = np.asarray(controls, complex)
+        self.targets = np.asarray(targets, complex)
+        self.size = max(np.ptp(self.cage.real), np.ptp(self.cage.imag))
+
+    def points(self, h=0.04):
+        return grid_inside(self.cage, h)
+
+
+def figure_arm() -> Pose:
+    """A body with a long arm, the arm swung 90 degrees up about the shoulder."""
+    controls = np.array([0.5 + 0.5j, 1.5 + 0.5j, 0.5 + 1.5j, 1.5 + 1.5j, 3.5 + 1.5j, 4.7 + 1.5j])
+    targets = controls.copy()
+    targets[4:] = turn(controls[4:], 2 + 1.5j, np.pi / 2)
+    outline = [0, 2, 2 + 1.2j, 5 + 1.2j, 5 + 1.8j, 2 + 1.8j, 2 + 2j, 2j]
+    return Pose("limb swung 90 deg", outline, 0.15, controls, targets)
+
+
+def stretched_bar(factor: float = 1.25) -> Pose:
+    """A 4 x 1 limb, the pins at one end pulled so that the pinned span is 25 % longer."""
+    controls = np.array([0.2 + 0.2j, 0.2 + 0.8j, 3.8 + 0.2j, 3.8 + 0.8j])
+    targets = controls.copy()
+    targets[2:] += (factor - 1) * 3.6
+    return Pose("limb pulled 25 % longer", [0, 4, 4 + 1j, 1j], 0.1, controls, targets)
+
+
+def mermaid_fin() -> Pose:
+    """A body, a thin tail and a fin; the fin dragged half the shape's length, up and around."""
+    controls = np.array([0.4 + 0.3j, 1.6 + 0.3j, 0.4 + 0.7j, 1.6 + 0.7j, 4.35 + 0.5j])
+    targets = controls.copy()
+    targets[4] = turn(controls[4], 2 + 0.5j, np.pi / 3)
+    outline = [0, 2, 2 + 0.3j, 4 + 0.3j, 4.1 - 0.2j, 4.6 - 0.3j, 4.6 + 1.3j, 4.1 + 1.2j,
+               4 + 0.7j, 2 + 0.7j, 2 + 1j, 1j]
+    return Pose("fin dragged far", outline, 0.12, controls, targets)
+
+
+POSES = (figure_arm, stretched_bar, mermaid_fin)
+
+
+def fd_singular_values(deform, z, h):
+    """Singular values of the Jacobian by central differences of ``deform`` (one call)."""
+    stencil = np.concatenate([z + h, z - h, z + 1j * h, z - 1j * h])
+    f = deform(stencil).astype(np.complex128).reshape(4, z.size)
+    fx, fy = (f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)
+    J = np.stack([np.stack([fx.real, fy.real], -1), np.stack([fx.imag, fy.imag], -1)], -2)
+    return np.linalg.svd(J, compute_uv=False)
+
+
+def quality(pose: Pose, method: str):
+    """Singular values over the area, pin error relative to the shape's size, solve seconds."""
+    z = pose.points()
+    points = np.concatenate([z, pose.controls])
+    started = time.perf_counter()
+    if method == "mls_rigid":
+        h = 1e-4 * pose.size
+        deformer = bind(method, None, np.concatenate([points, z + h, z - h, z + 1j * h, z - 1j * h]),
+                        pose.controls, dtype=np.complex128)
+        bound = time.perf_counter()
+        moved = deformer.deform(pose.targets)
+        solved = time.perf_counter()
+        f = moved[points.size:].reshape(4, z.size)
+        fx, fy = (f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)
+        J = np.stack([np.stack([fx.real, fy.real], -1), np.stack([fx.imag, fy.imag], -1)], -2)
+        singular = np.linalg.svd(J, compute_uv=False).ravel()
+    else:
+        deformer = bind(method, pose.cage, points, pose.controls)
+        bound = time.perf_counter()
+        moved = deformer.deform(pose.targets)
+        solved = time.perf_counter()
+        if method == "p2p":
+            scale = np.abs(bind(method, pose.cage, z, pose.controls, derivative=True).deform(pose.targets))
+            singular = np.concatenate([scale, scale])
+        else:
+            singular = deformer.singular_values()[:z.size].ravel()
+    pins = np.abs(moved[z.size:z.size + pose.controls.size] - pose.targets).max() / pose.size
+    return singular, pins, solved - bound
+
+
+def quality_table() -> None:
+    print(f"{'pose':<24} {'method':<10} {'in [0.85,1.2]':>13} {'5-95 %':>14} {'min-max':>14} "
+          f"{'pin error':>10} {'solve':>9}")
+    for make in POSES:
+        pose = make()
+        for method in ("p2p", "p2p_rigid", "mls_rigid"):
+            s, pins, seconds = quality(pose, method)
+            inside = np.mean((s >= 0.85) & (s <= 1.2))
+            lo, hi = np.percentile(s, [5, 95])
+            print(f"{pose.name:<24} {method:<10} {inside:>12.0%} {lo:>6.2f}-{hi:<7.2f} "
+                  f"{s.min():>6.2f}-{s.max():<7.2f} {pins:>9.2%} {seconds * 1e3:>6.1f} ms")
+
+
+def playback(deformer, controls, frames, seed=0):
+    """Median seconds per frame of a smooth animation: each control circles 8 % of the radius."""
+    rng = np.random.default_rng(seed)
+    phase = rng.uniform(0, 2 * np.pi, controls.size)
+    times, iterations = [], []
+    for f in range(frames):
+        targets = controls + 0.08 * (np.exp(1j * (phase + 0.05 * f)) - np.exp(1j * phase))
+        start = time.perf_counter()
+        deformer.deform(targets)
+        times.append(time.perf_counter() - start)
+        status = getattr(deformer, "status", None)
+        if status is not None:
+            iterations.append(status.iterations)
+    return statistics.median(times), iterations
+
+
+def speed_table(quick: bool) -> None:
+    repeat = 3 if quick else 5
+    frames = 60 if quick else 200
+    print(f"{'size':<28} {'what':<18} {'rigid':>9} {'p2p':>9} {'ratio':>7} {'target':>9}")
+    for n, m, p, target in ((272, 12000, 26, 5e-3), (24, 4000, 6, 1.5e-3)):
+        cage = lady_cage(n)
+        z = points_inside(cage, m)
+        controls = controls_inside(cage, p)
+        label = f"{m} x {n}, p={p}"
+        p2p_bind = median_seconds(lambda: bind("p2p", cage, z, controls), repeat)
+        rigid_bind = median_seconds(lambda: bind("p2p_rigid", cage, z, controls), repeat)
+        print(f"{label:<28} {'bind':<18} {rigid_bind * 1e3:>6.1f} ms {p2p_bind * 1e3:>6.1f} ms "
+              f"{rigid_bind / p2p_bind:>6.2f}x {'<= 2x':>9}")
+        rigid = bind("p2p_rigid", cage, z, controls)
+        p2p = bind("p2p", cage, z, controls)
+        rigid_frame, iterations = playback(rigid, controls, frames)
+        p2p_frame, _ = playback(p2p, controls, frames)
+        print(f"{label:<28} {'frame (playback)':<18} {rigid_frame * 1e3:>6.2f} ms {p2p_frame * 1e3:>6.3f} ms "
+              f"{rigid_frame / p2p_frame:>6.0f}x {target * 1e3:>6.1f} ms")
+        print(f"{'':<28} iterations per frame: median {statistics.median(iterations):.0f}, "
+              f"max {max(iterations)}; last frame converged: {rigid.status.converged}; "
+              f"{rigid.engine.samples.size} samples")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats and frames")
+    quick = parser.parse_args().quick
+    speed_table(quick)
+    print()
+    quality_table()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,222 @@
+"""P2P Rigid: a harmonic as-rigid-as-possible map in Cauchy–Green space.
+
+References are independent of the solver: finite differences of the
+deformed points, exact rigid motions, the singular values of a 2 x 2
+Jacobian by SVD, the energy recomputed from the definition with the public
+derivative coordinates, and P2P / MLS as the baselines it must beat.
+"""
+
+import numpy as np
+import pytest
+
+from benchmarks.bench_p2p_rigid import POSES, fd_singular_values, figure_arm, mermaid_fin, stretched_bar
+from complex_deform.core import bind, cauchy_green, cauchy_green_derivative, live
+from complex_deform.core import p2p_rigid
+from complex_deform.core.p2p import fixed_rotations
+from complex_deform.core.sampling import boundary_samples
+from complex_deform.core.geometry import make_cage
+from polygons import interior_points, u_shape
+
+RNG = np.random.default_rng(21)
+U = u_shape(10)
+U_CONTROLS = np.array([0.65 + 1.8j, 0.65 + 0.25j, 1.5 + 0.2j, 2.35 + 0.25j, 2.35 + 1.8j])
+U_POINTS = interior_points(RNG, U, 600)
+U_SIZE = 3.0
+
+
+def test_rest_targets_give_the_identity_and_it_is_not_linear():
+    deformer = bind("p2p_rigid", U, U_POINTS, U_CONTROLS, dtype=np.complex128)
+    assert np.abs(deformer.deform(U_CONTROLS) - U_POINTS).max() < 1e-10
+    assert live(deformer) is deformer  # LiveDeformer needs a matrix product; this is a solve
+    assert deformer.message == "" and not deformer.status.folded
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_an_isometric_pose_gives_back_the_rigid_motion(exact):
+    deformer = bind("p2p_rigid", U, U_POINTS, U_CONTROLS, dtype=np.complex128, exact=exact)
+    a, b = np.exp(2.1j), 0.7 - 0.4j
+    moved = deformer.deform(a * U_CONTROLS + b)
+    assert np.abs(moved - (a * U_POINTS + b)).max() < 1e-6 * U_SIZE
+    # From there, a second rigid motion is reached by the warm-started iterations too.
+    c = np.exp(-0.3j)
+    moved = deformer.deform(c * (a * U_CONTROLS + b))
+    assert np.abs(moved - c * (a * U_POINTS + b)).max() < 1e-6 * U_SIZE
+
+
+def test_singular_values_and_derivative_match_finite_differences():
+    pose = figure_arm()
+    z = pose.points(0.2)
+    h = 1e-5
+    stencil = np.concatenate([z, z + h, z - h, z + 1j * h, z - 1j * h])
+    deformer = bind("p2p_rigid", pose.cage, stencil, pose.controls, dtype=np.complex128)
+    f = deformer.deform(pose.targets).reshape(5, z.size)
+    assert not deformer.status.folded
+    fx, fy = (f[1] - f[2]) / (2 * h), (f[3] - f[4]) / (2 * h)
+    J = np.stack([np.stack([fx.real, fy.real], -1), np.stack([fx.imag, fy.imag], -1)], -2)
+    expected = np.linalg.svd(J, compute_uv=False)
+    got = deformer.singular_values()[:z.size]
+    assert np.abs(got - expected).max() < 1e-6 * np.abs(expected).max()
+    assert np.ptp(expected) > 0.1  # the pose is far from the identity
+    # derivative=True gives the conformal part f_z = (f_x - i f_y) / 2.
+    derivative = bind("p2p_rigid", pose.cage, stencil, pose.controls, dtype=np.complex128, derivative=True)
+    phi = derivative.deform(pose.targets)[:z.size]
+    assert np.abs(phi - (fx - 1j * fy) / 2).max() < 1e-6
+
+
+def test_a_stretched_limb_keeps_its_width_where_p2p_scales_it():
+    pose = stretched_bar()
+    z = pose.points(0.05)
+    middle = z[(z.real > 1.2) & (z.real < 2.8)]
+    rigid = bind("p2p_rigid", pose.cage, middle, pose.controls)
+    rigid.deform(pose.targets)
+    major, minor = rigid.singular_values().T
+    assert np.abs(minor - 1).max() < 0.1
+    assert np.median(major) > 1.15  # it does stretch along the limb
+    p2p = bind("p2p", pose.cage, middle, pose.controls, derivative=True)
+    scale = np.abs(p2p.deform(pose.targets))
+    assert np.median(scale) > 1.15  # conformal: the width grows with the length
+
+
+@pytest.mark.parametrize("make", POSES, ids=lambda make: make.__name__)
+def test_poses_keep_sizes_and_land_the_pins(make):
+    pose = make()
+    z = pose.points()
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, pose.controls]), pose.controls)
+    moved = deformer.deform(pose.targets)
+    pins = np.abs(moved[z.size:] - pose.targets).max()
+    assert pins < 0.01 * pose.size
+    assert not deformer.status.folded
+    if make is stretched_bar:
+        return  # a stretch is not rigid: its length grows by design (the test above)
+    singular = fd_singular_values(lambda w: bind("p2p_rigid", pose.cage, w, pose.controls).deform(pose.targets),
+                                  z, 1e-4 * pose.size).ravel()
+    inside = np.mean((singular >= 0.85) & (singular <= 1.2))
+    assert inside >= 0.9
+    # The conformal baseline does measurably worse on the same pose.
+    scale = np.abs(bind("p2p", pose.cage, z, pose.controls, derivative=True).deform(pose.targets))
+    assert np.mean((scale >= 0.85) & (scale <= 1.2)) < inside - 0.1
+
+
+def _no_fold_sweep(monkeypatch=None):
+    pose = mermaid_fin()
+    z = pose.points(0.08)
+    h = 1e-5 * pose.size
+    stencil = np.concatenate([z + h, z - h, z + 1j * h, z - 1j * h])
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, stencil]), pose.controls, dtype=np.complex128)
+    rng = np.random.default_rng(7)
+    smallest, messages = [], []
+    for _ in range(12):
+        deformer.reset()
+        targets = pose.controls + 0.6 * (rng.normal(size=pose.controls.size) + 1j * rng.normal(size=pose.controls.size))
+        f = deformer.deform(targets)
+        assert np.isfinite(f).all()
+        f = f[z.size:].reshape(4, z.size)
+        fx, fy = (f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)
+        smallest.append((fx.real * fy.imag - fx.imag * fy.real).min())  # Jacobian determinant
+        messages.append(deformer.message)
+    return np.array(smallest), messages
+
+
+def test_no_fold_over_random_drags_and_the_status_says_when_it_held_back():
+    determinant, messages = _no_fold_sweep()
+    assert determinant.min() > 0
+    assert p2p_rigid.FOLD_MESSAGE in messages  # the sweep does reach poses that would fold
+
+
+def test_the_fold_check_is_what_keeps_the_sweep_fold_free(monkeypatch):
+    monkeypatch.setattr(p2p_rigid.RigidP2P, "_fold_step", lambda self, phi, psi: 1.0)
+    determinant, _ = _no_fold_sweep()
+    assert determinant.min() < 0
+
+
+def _energy(engine, targets, derivatives=()):
+    """The energy of the last frame from its definition, with the public coordinates."""
+    cage = make_cage(engine.cage)
+    u, v = engine.coefficients()
+    vertices = cage.vertices
+    f = lambda w: cauchy_green(vertices, w) @ u + np.conj(cauchy_green(vertices, w) @ v)
+    d1 = lambda w, c: cauchy_green_derivative(vertices, w) @ c
+    pins = np.sum(np.abs(f(engine.controls) - targets) ** 2)
+    phi, psi = d1(engine.samples, u), d1(engine.samples, v)
+    arap = engine.rigidity ** 2 * np.sum(engine.areas * ((np.abs(phi) - 1) ** 2 + np.abs(psi) ** 2))
+    samples = boundary_samples(cage, p2p_rigid.DEFAULT_SAMPLES_PER_EDGE)
+    second = lambda c: cauchy_green_derivative(vertices, samples.points, order=2) @ c
+    smooth = (p2p_rigid.DEFAULT_SMOOTHNESS * cage.length ** 1.5) ** 2 * np.sum(
+        samples.weights * (np.abs(second(u)) ** 2 + np.abs(second(v)) ** 2))
+    return pins + arap + smooth
+
+
+@pytest.mark.parametrize("dtype", [np.complex128, np.complex64])
+def test_energy_decreases_monotonically_and_is_the_definitions(dtype):
+    pose = mermaid_fin()
+    deformer = bind("p2p_rigid", pose.cage, pose.points(0.1), pose.controls, dtype=dtype,
+                    tolerance=1e-7, max_iterations=1000)
+    deformer.deform(pose.targets)
+    energies = np.array(deformer.status.energies)
+    assert energies.size > 5 and deformer.status.converged
+    assert np.all(np.diff(energies) <= 1e-12 * energies[0])
+    assert energies[-1] < 0.5 * energies[0]
+    # The last recorded E(x_k, R_k) bounds E(x_k) = min_R E(x_k, R), which it nears at convergence.
+    true = _energy(deformer.engine, pose.targets)
+    assert true <= energies[-1] * (1 + 1e-9)
+    assert energies[-1] <= true * (1 + 1e-3)
+
+
+def test_parameters_are_scale_free():
+    pose = figure_arm()
+    z = pose.points(0.2)
+    small = bind("p2p_rigid", pose.cage, z, pose.controls, dtype=np.complex128).deform(pose.targets)
+    s = 1000.0
+    large = bind("p2p_rigid", s * pose.cage, s * z, s * pose.controls, dtype=np.complex128).deform(s * pose.targets)
+    assert np.abs(large / s - small).max() < 1e-6 * pose.size
+
+
+def test_auto_rotation_is_free_and_fixed_rotation_is_imposed():
+    """The arm swings 90 degrees with its controls unrotated: in Auto the hand turns with it;
+    Fixed at 0 keeps the hand level (P2P the same way, through the same mask)."""
+    pose = figure_arm()
+    hand = pose.controls[-1]
+    angles = np.full(pose.controls.size, np.nan)
+    angles[-1] = 0.0
+    mask, derivatives = fixed_rotations(angles)
+    for method in ("p2p_rigid", "p2p"):
+        auto = bind(method, pose.cage, [hand], pose.controls, derivative=True, dtype=np.complex128)
+        fixed = bind(method, pose.cage, [hand], pose.controls, derivative=True, dtype=np.complex128,
+                     derivative_targets=mask)
+        free_turn = np.angle(auto.deform(pose.targets)[0])
+        kept = fixed.deform(pose.targets, derivatives)[0]
+        assert abs(free_turn - np.pi / 2) < 0.2, method
+        assert abs(np.angle(kept)) < 0.05, method
+    # A fixed angle turns the map there by that angle.
+    rigid = bind("p2p_rigid", pose.cage, [hand], pose.controls, derivative=True, derivative_targets=mask)
+    turned = rigid.deform(pose.targets, np.exp([1.2j]))[0]
+    assert abs(np.angle(turned) - 1.2) < 0.05
+    with pytest.raises(ValueError, match="finite"):
+        fixed_rotations([np.inf, 0])
+
+
+def test_no_control_is_the_identity_and_one_is_a_translation():
+    none = bind("p2p_rigid", U, U_POINTS, [])
+    assert np.abs(none.deform([]) - U_POINTS).max() < 1e-6
+    one = bind("p2p_rigid", U, U_POINTS, [1.5 + 0.2j], dtype=np.complex128)
+    assert np.abs(one.deform([1.9 + 0.1j]) - (U_POINTS + 0.4 - 0.1j)).max() < 1e-9
+
+
+def test_bad_input_is_refused_with_a_message_and_changes_nothing():
+    deformer = bind("p2p_rigid", U, U_POINTS, U_CONTROLS)
+    before = deformer.deform(U_CONTROLS + 0.1)
+    with pytest.raises(ValueError, match="expected 5"):
+        deformer.deform(U_CONTROLS[:3])
+    with pytest.raises(ValueError, match="NaN"):
+        deformer.deform(np.full(5, np.nan))
+    with pytest.raises(ValueError, match="derivative_targets"):
+        deformer.deform(U_CONTROLS, derivatives=[1])
+    assert np.abs(deformer.deform(U_CONTROLS + 0.1) - before).max() < 1e-5
+    with pytest.raises(ValueError, match="unknown parameter"):
+        bind("p2p_rigid", U, U_POINTS, U_CONTROLS, alpha=1)
+    with pytest.raises(ValueError, match="rigidity"):
+        bind("p2p_rigid", U, U_POINTS, U_CONTROLS, rigidity=-1)
+    with pytest.raises(ValueError, match="samples"):
+        bind("p2p_rigid", U, U_POINTS, U_CONTROLS, samples=2.5)
+    with pytest.raises(ValueError, match="outside"):
+        bind("p2p_rigid", U, [10.0], U_CONTROLS)
