@@ -47,6 +47,8 @@ DEFAULT_RIGIDITY = 0.05
 DEFAULT_SAMPLES = 400
 DEFAULT_TOLERANCE = 1e-3
 DEFAULT_MAX_ITERATIONS = 60
+# Below this change of the pins' overall angle (radians) the warm start is not also tried turned.
+PREDICT_ANGLE = 0.02
 # Steps of history in the Anderson extrapolation.
 ANDERSON_DEPTH = 5
 # The largest |Psi'| / |Phi'| a mesh vertex may reach (1 is a fold).
@@ -118,6 +120,13 @@ def _mesh_matrices(cage, z, dtype, allow_outside):
     return out, inside
 
 
+def _whole_number(value, name: str, least: int) -> int:
+    number = _positive_number(value, name)
+    if number != int(number) or number < least:
+        raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}")
+    return int(number)
+
+
 def _rotations(phi):
     """The local step: the rotation closest to each Jacobian is ``Phi' / |Phi'|`` (1 where it vanishes)."""
     length = np.abs(phi)
@@ -154,11 +163,104 @@ class FrameStatus:
         return self.step < 1.0
 
 
+@dataclass(frozen=True)
+class Operators:
+    """The global step in the reduced variable ``z`` (``k`` entries), for ``R`` the
+    rotations at the samples and ``t = [targets; derivative targets]``::
+
+        z = H R + Zt t                 (the global step)
+        x = T z + Xt t                 ((u, w), the map)
+        Phi'(samples) = F z + Dx t     (for the next local step)
+        E(x, R) = area + |Rest t|^2 + |Py t|^2 - 2 Re((Ht t)^H R) - |z|^2
+
+    ``Py`` and ``Ht`` are zero unless the pins are exact.
+    """
+
+    H: np.ndarray
+    Zt: np.ndarray
+    T: np.ndarray
+    Xt: np.ndarray
+    F: np.ndarray
+    Dx: np.ndarray
+    Rest: np.ndarray
+    Py: np.ndarray
+    Ht: np.ndarray
+    area: float
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.H, self.Zt, self.T, self.Xt, self.F, self.Dx, self.Rest,
+                                      self.Py, self.Ht))
+
+
+def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothness, samples_per_edge,
+                      derivative_weight, exact) -> Operators:
+    """Factor the global step once.
+
+    The ``Phi`` rows (ARAP at the samples, smoothness on the boundary) are
+    reduced by one QR, ``A0 = Q0 R0``; the ``Psi`` rows are their conjugates
+    with a zero right-hand side, so ``conj(R0)`` stands for them.  The
+    ``2n``-column system ``[R0 0; 0 conj R0; pins; Fixed rotations; gauge]``
+    is then solved by a second QR (exact pins: in the null space of the pin
+    rows).  ``|A x - b|^2 = |R x - Q^H b|^2 + |b|^2 - |Q^H b|^2`` gives the
+    energy without touching the samples again.
+    """
+    n, p, q = cage.n, controls.size, index.size
+    L = cage.length
+    root = rigidity * np.sqrt(areas)
+    D, _ = _derivative_chunk(cage, samples, 1)
+    base = [root[:, None] * D]
+    if smoothness > 0:
+        base.append(smoothness * L ** 1.5 * _smoothness_rows(cage, samples_per_edge))
+    Q0, R0 = np.linalg.qr(np.vstack(base))
+    W = Q0[:samples.size].conj().T * root[None, :]  # y = W R: the Phi rows' right-hand side
+
+    pins = _coordinates_chunk(cage, controls)[0]
+    E = np.hstack([pins, pins.conj()])  # f(r_k) = C u + conj(C) w
+    mu = derivative_weight * L
+    Dr = mu * _derivative_chunk(cage, controls[index], 1)[0] if q else np.zeros((0, n))
+    zeros = np.zeros((n, n))
+    # f is unchanged by (u, w) + c (1, -1); this row picks mean(w) = 0 and costs no energy.
+    gauge = np.concatenate([np.zeros(n), np.full(n, 1.0 / np.sqrt(n))])[None, :]
+    blocks = [np.hstack([R0, zeros]), np.hstack([zeros, R0.conj()])]
+    blocks += [] if exact else [E]
+    blocks += [np.hstack([Dr, np.zeros((q, n))]), gauge]
+    A = np.vstack(blocks)
+    # b = [y; 0; t (soft pins); mu d; 0]: the part fixed by t is rhs @ t.
+    rhs = np.zeros((A.shape[0], p + q), complex)
+    row = 2 * n
+    if not exact:
+        rhs[row:row + p, :p] = np.eye(p)
+        row += p
+    rhs[row:row + q, p:] = mu * np.eye(q)
+    Xt = np.zeros((2 * n, p + q), complex)
+    if exact:
+        if p > 2 * n - 2:
+            raise ValueError(
+                f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
+                "controls, a finer cage or turn exact pins off"
+            )
+        # x = Xp t + Z y meets E x = t for any y; b loses A Xp t.
+        Qc, Rc = np.linalg.qr(E.conj().T, mode="complete")
+        Xt[:, :p] = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)
+        Z = Qc[:, p:]
+        rhs -= A @ Xt
+    else:
+        Z = np.eye(2 * n)
+    Q, R = np.linalg.qr(A @ Z)
+    T = Z @ np.linalg.inv(R)
+    Py = rhs[:n]
+    return Operators(
+        H=Q[:n].conj().T @ W, Zt=Q.conj().T @ rhs, T=T, Xt=Xt, F=D @ T[:n], Dx=D @ Xt[:n],
+        Rest=rhs[n:], Py=Py, Ht=-(W.conj().T @ Py), area=float(np.sum(root ** 2)),
+    )
+
+
 class RigidP2P:
     """The bound solver: reduced operators at bind, local–global iterations per frame.
 
-    Everything is in the cage's internal (counter-clockwise) order and
-    relative to ``origin``; ``x = (u, w)`` holds ``Phi = C u``, ``Psi = C conj(w)``.
+    Everything is in the cage's internal (counter-clockwise) order;
+    ``x = (u, w)`` holds ``Phi = C u`` and ``Psi = C conj(w)``.
     """
 
     def __init__(self, cage, controls, z, *, rigidity=DEFAULT_RIGIDITY, smoothness=DEFAULT_SMOOTHNESS,
@@ -169,100 +271,30 @@ class RigidP2P:
         smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
         derivative_weight = _positive_number(derivative_weight, "derivative_weight")
         self.tolerance = _positive_number(tolerance, "tolerance")
-        count = _positive_number(samples, "samples")
-        if count != int(count) or count < 16:
-            raise ValueError(f"samples must be a whole number >= 16, got {samples!r}")
-        max_iterations = _positive_number(max_iterations, "max_iterations")
-        if max_iterations != int(max_iterations):
-            raise ValueError(f"max_iterations must be a whole number >= 1, got {max_iterations!r}")
-        self.max_iterations = int(max_iterations)
-        self.exact = bool(exact)
-        self.cage = cage
-        self.controls = controls
+        count = _whole_number(samples, "samples", 16)
+        self.max_iterations = _whole_number(max_iterations, "max_iterations", 1)
+        self.cage, self.controls, self.z = cage, controls, z
         self.index = _derivative_indices(derivative_targets, controls.size)
         self.dtype = np.dtype(dtype)
-        self.z = z
         self.status = FrameStatus()
         self._mesh, self._checked = _mesh_matrices(cage, z, self.dtype, allow_outside)
-        self._m, n = z.size, cage.n
-        if controls.size == 0:
-            self._reset_state()
-            return
-        samples_at, areas = interior_samples(cage, int(count))
-        self.samples, self.areas = samples_at, areas
-        root = self.rigidity * np.sqrt(areas)
-        D, _ = _derivative_chunk(cage, samples_at, 1)
-        L = cage.length
-        base = [root[:, None] * D]
-        if smoothness > 0:
-            base.append(smoothness * L ** 1.5 * _smoothness_rows(cage, samples_per_edge))
-        Q0, R0 = np.linalg.qr(np.vstack(base))
-        # y = W R: the Phi-sample rows' right-hand side in the reduced space.
-        W = Q0[:samples_at.size].conj().T * root[None, :]
-        self._total_area_term = float(np.sum(root ** 2))
-
-        # The reduced system in x = (u, w): rows [R0 0], [0 conj R0], pins, Fixed rotations, gauge.
-        p, q = controls.size, self.index.size
-        pins, _ = _coordinates_chunk(cage, controls)
-        E = np.hstack([pins, pins.conj()])
-        zeros = np.zeros((n, n), complex)
-        mu = derivative_weight * L
-        Dr = mu * _derivative_chunk(cage, controls[self.index], 1)[0] if q else np.zeros((0, n))
-        # f is unchanged by (u, w) + c (1, -1); this row picks mean(w) = 0.
-        gauge = np.concatenate([np.zeros(n), np.full(n, 1.0 / np.sqrt(n))])[None, :]
-        rows = [np.hstack([R0, zeros]), np.hstack([zeros, R0.conj()])]
-        rows += [np.hstack([Dr, np.zeros((q, n))]), gauge]
-        if not self.exact:
-            rows.insert(2, E)
-        A = np.vstack(rows)
-        # Right-hand side b = [y; 0; (t); mu d; 0] = Y y + Tt [t; d] (t only in the soft case).
-        nb = A.shape[0]
-        k_t = p + q
-        rhs_t = np.zeros((nb, k_t), complex)
-        at = 2 * n
-        if not self.exact:
-            rhs_t[at:at + p, :p] = np.eye(p)
-            at += p
-        rhs_t[at:at + q, p:] = mu * np.eye(q)
-        if self.exact:
-            if p > 2 * n - 2:
-                raise ValueError(
-                    f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
-                    "controls, a finer cage or turn exact pins off"
-                )
-            Qc, Rc = np.linalg.qr(E.conj().T, mode="complete")
-            Xp = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)  # x_p = Xp t meets E x = t
-            Z = Qc[:, p:]
-            P = A @ Xp  # subtracted from b
-            rhs_t[:, :p] -= P
-        else:
-            Xp = np.zeros((2 * n, p), complex)
-            Z = np.eye(2 * n)
-        Q, R = np.linalg.qr(A @ Z)
-        T = Z @ np.linalg.inv(R)  # x = T z + Xp t, z = Q^H b
-        Qy = Q[:n].conj().T  # (k, n)
-        self._H = Qy @ W  # z = H R + Zt [t; d]
-        self._Zt = Q.conj().T @ rhs_t
-        self._T = T
-        self._Xt = np.hstack([Xp, np.zeros((2 * n, q))])
-        self._F = D @ T[:n]  # Phi'(samples) = F z + Dx [t; d]
-        self._Dx = D @ self._Xt[:n]
-        # Energy = area + |rest_t|^2 - 2 Re(h^H R) - |z|^2 with h = W^H (P_y t) (exact pins only).
-        self._rhs_rest = rhs_t[n:]
-        self._Ht = W.conj().T @ (-rhs_t[:n]) if self.exact else None
-        self._Pyy = -rhs_t[:n]
+        self._m = z.size
+        self.samples, self.areas = interior_samples(cage, count) if controls.size else (np.zeros(0, complex),) * 2
+        self.ops = None
+        if controls.size:
+            self.ops = reduced_operators(cage, controls, self.index, self.samples, self.areas, self.rigidity,
+                                         smoothness, samples_per_edge, derivative_weight, bool(exact))
         self._reset_state()
 
     @property
     def nbytes(self) -> int:
-        solver = [getattr(self, name, None) for name in ("_H", "_F", "_T", "_Zt", "_Dx")]
-        return int(self._mesh.nbytes + sum(a.nbytes for a in solver if a is not None))
+        return int(self._mesh.nbytes + (self.ops.nbytes if self.ops is not None else 0))
 
     def _reset_state(self):
         """Back to the rest pose (the identity)."""
         n = self.cage.n
         self._x = np.concatenate([self.cage.vertices, np.zeros(n)])
-        self._phi_samples = np.ones(getattr(self, "samples", np.zeros(0)).size, complex)
+        self._phi_samples = np.ones(self.samples.size, complex)
         self._positions = self.z.astype(np.complex128)
         self._phi = np.ones(self._m, complex)
         self._psi = np.zeros(self._m, complex)
@@ -281,29 +313,22 @@ class RigidP2P:
         a plain step is taken.  Returns ``x``, ``Phi'`` at the samples, the
         energies and whether the relative change fell below ``tolerance``.
         """
-        zt = self._Zt @ t
-        phi_t = self._Dx @ t
-        rest = self._rhs_rest @ t
-        constant = self._total_area_term + float(np.vdot(rest, rest).real)
-        h = None
-        if self._Ht is not None:
-            Py = self._Pyy @ t
-            h = self._Ht @ t
-            constant += float(np.vdot(Py, Py).real)
+        ops = self.ops
+        zt, phi_t, h = ops.Zt @ t, ops.Dx @ t, ops.Ht @ t
+        rest, pinned = ops.Rest @ t, ops.Py @ t
+        constant = ops.area + float(np.vdot(rest, rest).real + np.vdot(pinned, pinned).real)
 
         def global_step(phi):
             R = _rotations(phi)
-            z = self._H @ R + zt
-            energy = constant - float(np.vdot(z, z).real)
-            if h is not None:
-                energy -= 2.0 * float(np.vdot(h, R).real)
+            z = ops.H @ R + zt
+            energy = constant - float(np.vdot(z, z).real) - 2.0 * float(np.vdot(h, R).real)
             return z, max(energy, 0.0)
 
         # Warm start from the last frame, or from it turned by the pins' best-fitting
         # rotation change (exact for a rigid motion), whichever has the lower energy.
         z, energy = global_step(self._phi_samples)
         turn = _rotation_change(self._targets, t[:self.controls.size])
-        if turn != 1:
+        if abs(np.angle(turn)) > PREDICT_ANGLE:
             turned, value = global_step(self._phi_samples * turn)
             if value < energy:
                 z, energy = turned, value
@@ -314,12 +339,12 @@ class RigidP2P:
         evaluations = 1
         while not converged and evaluations < self.max_iterations:
             start = _anderson(starts, images) if len(starts) >= 2 else z
-            image, value = global_step(self._F @ start + phi_t)
+            image, value = global_step(ops.F @ start + phi_t)
             evaluations += 1
             if value > energy and start is not z:
                 starts, images = [], []  # the extrapolation overshot: take the plain step
                 start = z
-                image, value = global_step(self._F @ start + phi_t)
+                image, value = global_step(ops.F @ start + phi_t)
                 evaluations += 1
             starts.append(start)
             images.append(image)
@@ -327,8 +352,8 @@ class RigidP2P:
             converged = value <= floor or energy - value <= self.tolerance * value
             z, energy = image, value
             energies.append(energy)
-        x = self._T @ z + self._Xt @ t
-        return x, self._F @ z + phi_t, energies, converged
+        x = ops.T @ z + ops.Xt @ t
+        return x, ops.F @ z + phi_t, energies, converged
 
     def _fold_step(self, phi, psi) -> float:
         """The largest step in [0, 1] from the accepted state that keeps every checked vertex's

@@ -80,7 +80,7 @@ def test_a_stretched_limb_keeps_its_width_where_p2p_scales_it():
 @pytest.mark.parametrize("make", POSES, ids=lambda make: make.__name__)
 def test_poses_keep_sizes_and_land_the_pins(make):
     pose = make()
-    z = pose.points()
+    z = pose.points(0.06)
     deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, pose.controls]), pose.controls)
     moved = deformer.deform(pose.targets)
     pins = np.abs(moved[z.size:] - pose.targets).max()
