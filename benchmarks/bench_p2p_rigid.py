@@ -155,12 +155,13 @@ def playback(deformer, controls, frames, seed=0):
         status = getattr(deformer, "status", None)
         if status is not None:
             iterations.append(status.iterations)
-    return statistics.median(times), iterations
+    return statistics.median(times), min(times), iterations
 
 
 def speed_table(quick: bool) -> None:
     repeat = 3 if quick else 5
     frames = 60 if quick else 200
+    print("(medians; 'best' is the fastest frame, closer to an idle machine's figure)")
     print(f"{'size':<28} {'what':<18} {'rigid':>9} {'p2p':>9} {'ratio':>7} {'target':>9}")
     for n, m, p, target in ((272, 12000, 26, 5e-3), (24, 4000, 6, 1.5e-3)):
         cage = lady_cage(n)
@@ -173,10 +174,12 @@ def speed_table(quick: bool) -> None:
               f"{rigid_bind / p2p_bind:>6.2f}x {'<= 2x':>9}")
         rigid = bind("p2p_rigid", cage, z, controls)
         p2p = bind("p2p", cage, z, controls)
-        rigid_frame, iterations = playback(rigid, controls, frames)
-        p2p_frame, _ = playback(p2p, controls, frames)
+        rigid_frame, rigid_best, iterations = playback(rigid, controls, frames)
+        p2p_frame, p2p_best, _ = playback(p2p, controls, frames)
         print(f"{label:<28} {'frame (playback)':<18} {rigid_frame * 1e3:>6.2f} ms {p2p_frame * 1e3:>6.3f} ms "
               f"{rigid_frame / p2p_frame:>6.0f}x {target * 1e3:>6.1f} ms")
+        print(f"{label:<28} {'frame (best)':<18} {rigid_best * 1e3:>6.2f} ms {p2p_best * 1e3:>6.3f} ms "
+              f"{rigid_best / p2p_best:>6.0f}x {target * 1e3:>6.1f} ms")
         print(f"{'':<28} iterations per frame: median {statistics.median(iterations):.0f}, "
               f"max {max(iterations)}; last frame converged: {rigid.status.converged}; "
               f"{rigid.engine.samples.size} samples")

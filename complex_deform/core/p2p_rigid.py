@@ -366,14 +366,19 @@ class RigidP2P:
         beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
         alpha = k2 * np.abs(da) ** 2 - np.abs(db) ** 2
         gamma = np.maximum(gamma, 0.0)
-        # q(s) = alpha s^2 + 2 beta s + gamma >= 0 at s = 0; the step stops short of the
-        # first root in (0, 1] of any vertex (one that dips and recovers counts too).
+        # q(s) = alpha s^2 + 2 beta s + gamma >= 0 at s = 0.  Only a vertex with q(1) < 0, or
+        # whose minimum lies in (0, 1) below zero (a dip that recovers), has a root in (0, 1].
+        ends = alpha + 2 * beta + gamma < 0
+        dips = (alpha > 0) & (beta < 0) & (-beta < alpha) & (beta * beta > alpha * gamma)
+        near = ends | dips
+        if not near.any():
+            return 1.0
+        alpha, beta, gamma = alpha[near], beta[near], gamma[near]
         disc = np.sqrt(np.maximum(beta * beta - alpha * gamma, 0.0))
         with np.errstate(divide="ignore", invalid="ignore"):
             big = -(beta + np.copysign(disc, beta))
             roots = np.stack([big / alpha, gamma / big])
-        real = beta * beta >= alpha * gamma
-        roots = np.where(real & (roots >= 0) & (roots <= 1) & np.isfinite(roots), roots, np.inf)
+        roots = np.where((roots >= 0) & (roots <= 1) & np.isfinite(roots), roots, np.inf)
         first = roots.min()
         if not np.isfinite(first):
             return 1.0
@@ -390,10 +395,12 @@ class RigidP2P:
         x, phi_samples, energies, converged = self._iterate(t.astype(complex))
         n = self.cage.n
         x[:n] += shift  # C 1 = 1
-        V = np.stack([x[:n], np.conj(x[n:])], axis=1).astype(self._mesh.dtype)
-        Y = (self._mesh.reshape(2 * self._m, n) @ V).astype(np.complex128)
-        positions = Y[:self._m, 0] + np.conj(Y[:self._m, 1])
-        phi, psi = Y[self._m:, 0], Y[self._m:, 1]
+        # Four matrix-vector products: BLAS runs them several times faster than
+        # the same work as one product by two columns.
+        u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+        C, D = self._mesh
+        positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
+        phi, psi = (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
         step = self._fold_step(phi, psi)
         message = ""
         if step < 1.0:
