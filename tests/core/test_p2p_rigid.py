@@ -220,3 +220,19 @@ def test_bad_input_is_refused_with_a_message_and_changes_nothing():
         bind("p2p_rigid", U, U_POINTS, U_CONTROLS, samples=2.5)
     with pytest.raises(ValueError, match="outside"):
         bind("p2p_rigid", U, [10.0], U_CONTROLS)
+
+
+def test_mesh_points_on_the_cage_get_finite_values_and_follow_the_map():
+    """A vertex of the mesh on a cage vertex (derivative coordinates singular there) or a
+    rounding error outside gets finite singular values and the boundary position."""
+    pose = figure_arm()
+    on_boundary = np.array([pose.cage[3], pose.cage[10] * (1 + 1e-13), 0.5 * (pose.cage[20] + pose.cage[21])])
+    inner = pose.points(0.2)
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([inner, on_boundary]), pose.controls,
+                    dtype=np.complex128)
+    moved = deformer.deform(pose.targets)
+    assert np.isfinite(moved).all() and np.isfinite(deformer.singular_values()).all()
+    u, v = deformer.engine.coefficients()
+    cage = make_cage(pose.cage).vertices
+    expected = cauchy_green(cage, on_boundary) @ u + np.conj(cauchy_green(cage, on_boundary) @ v)
+    assert np.abs(moved[inner.size:] - expected).max() < 1e-9
