@@ -71,18 +71,20 @@ def interior_samples(cage, count: int):
     return grid, np.full(grid.size, h * h)
 
 
-def _values_and_derivatives(cage, z):
-    """Cauchy–Green rows and derivative rows of a chunk from one pass of edge logs.
+def _values_and_derivatives(cage, z, C_out, D_out):
+    """Fill Cauchy–Green rows and derivative rows of a chunk from one pass of edge logs;
+    returns the winding numbers.
 
-    A point on a cage vertex, where the derivative is singular, gets the
-    derivative a hair inside along the vertex's bisector.
+    With ``L_e`` scaled by ``1 / (2 pi i A_e)`` the derivative of vertex ``j``
+    is ``L_{j-1} - L_j``.  A point on a cage vertex, where the derivative is
+    singular, gets the derivative a hair inside along the vertex's bisector.
     """
     B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
-    per_edge = L / cage.edges[None, :]
-    D = (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I
     L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
-    C = B_next * L
-    to_next = B * L
+    np.subtract(L[:, :-1], L[:, 1:], out=D_out[:, 1:])
+    D_out[:, 0] = L[:, -1] - L[:, 0]
+    C = B_next * L  # (not in place: B and B_next share memory)
+    to_next = np.multiply(B, L, out=L)  # edge e's share of vertex e+1, negated
     C[:, 1:] -= to_next[:, :-1]
     C[:, 0] -= to_next[:, -1]
     if rows.size:
@@ -91,8 +93,9 @@ def _values_and_derivatives(cage, z):
         following = cage.vertices[(vertex + 1) % cage.n] - cage.vertices[vertex]
         theta = np.mod(np.angle(previous / following), 2 * np.pi)
         inward = following / np.abs(following) * np.exp(0.5j * theta)
-        D[rows] = _derivative_chunk(cage, z[rows] + 1e-6 * cage.scale * inward, 1)[0]
-    return C, D, winding
+        D_out[rows] = _derivative_chunk(cage, z[rows] + 1e-6 * cage.scale * inward, 1)[0]
+    C_out[...] = C
+    return winding
 
 
 def _mesh_matrices(cage, z, dtype, allow_outside):
@@ -101,8 +104,7 @@ def _mesh_matrices(cage, z, dtype, allow_outside):
     out = np.empty((2, z.size, cage.n), dtype=dtype)
 
     def work(points, rows):
-        out[0, rows], out[1, rows], winding = _values_and_derivatives(cage, points)
-        return winding
+        return _values_and_derivatives(cage, points, out[0, rows], out[1, rows])
 
     winding = map_chunks(cage, z, work, np.empty(z.size))
     inside = winding >= 0.5
@@ -113,7 +115,9 @@ def _mesh_matrices(cage, z, dtype, allow_outside):
         near = distance <= BOUNDARY_TOL * cage.scale
         if near.any():
             rows = outside[near]
-            out[0, rows], out[1, rows], _ = _values_and_derivatives(cage, nearest[near])
+            C, D = np.empty((2, rows.size, cage.n), dtype=dtype)
+            _values_and_derivatives(cage, nearest[near], C, D)
+            out[0, rows], out[1, rows] = C, D
             inside[rows] = True
         if not allow_outside and not inside.all():
             raise outside_error("points", z, np.flatnonzero(~inside))
@@ -245,10 +249,11 @@ def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothnes
         Xt[:, :p] = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)
         Z = Qc[:, p:]
         rhs -= A @ Xt
+        Q, R = np.linalg.qr(A @ Z)
+        T = Z @ np.linalg.inv(R)
     else:
-        Z = np.eye(2 * n)
-    Q, R = np.linalg.qr(A @ Z)
-    T = Z @ np.linalg.inv(R)
+        Q, R = np.linalg.qr(A)
+        T = np.linalg.inv(R)
     Py = rhs[:n]
     return Operators(
         H=Q[:n].conj().T @ W, Zt=Q.conj().T @ rhs, T=T, Xt=Xt, F=D @ T[:n], Dx=D @ Xt[:n],
