@@ -19,13 +19,22 @@ from .properties import method_spec
 from .scene_io import Fault
 
 
-def settings_key(settings) -> tuple:
+def settings_key(settings, empties=None) -> tuple:
     """The settings a deformer depends on (other than the rest data): the method, its parameters'
-    values and, where the method takes it, Use Empty Rotation."""
+    values and, where the method takes it, which control ``empties`` have a Fixed rotation
+    (default: the empties in Controls now)."""
     spec = method_spec(settings)
     values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
-    rotation = (bool(settings.use_control_rotation),) if spec.takes_control_rotation else ()
-    return (settings.method, *values, *rotation)
+    if not spec.takes_control_rotation:
+        return (settings.method, *values)
+    if empties is None:
+        empties = scene_io.control_empties(settings.controls)
+    return (settings.method, *values, tuple(_rotation_fixed(empty) for empty in empties))
+
+
+def _rotation_fixed(empty) -> bool:
+    """A control whose rotation about the plane's normal is imposed (Fixed), not chosen by the map (Auto)."""
+    return empty is not None and empty.complex_deform.rotation == "FIXED"
 
 
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
@@ -47,8 +56,8 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
         return core.bind(spec.key, data.cage, xy, derivative=derivative)
     values = key[1:1 + len(spec.parameters)]
     params = {parameter.name: value for parameter, value in zip(spec.parameters, values)}
-    if spec.takes_control_rotation and key[-1]:
-        params["derivative_targets"] = list(range(data.controls.size))
+    if spec.takes_control_rotation and any(key[-1]):
+        params["derivative_targets"] = np.array(key[-1], bool)
     cage = data.cage if data.cage.size else None
     return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, **params)
 
@@ -115,7 +124,7 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         axes=axes, control_names=[e.name for e in empties], keys=keys,
     )
     started = time.perf_counter()
-    deformer = build_deformer(data, settings_key(settings))
+    deformer = build_deformer(data, settings_key(settings, empties))
     data.seconds = time.perf_counter() - started
     return data, deformer
 
@@ -130,7 +139,8 @@ def bind(obj, depsgraph) -> rest.Rest:
         scene_io.restore_positions(obj.data, data.positions, data.keys)
     item = runtime.entry(obj.name, data.bind_id)
     item.rest = data
-    runtime.deformer(item, settings_key(settings), lambda: core.live(deformer))
+    runtime.deformer(item, settings_key(settings, scene_io.control_empties(settings.controls)),
+                     lambda: core.live(deformer))
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
     item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
@@ -174,7 +184,7 @@ def _deformation_input(mesh, positions, keys):
     return keys[shape_keys.reference_key.name]
 
 
-def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
+def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed):
     """Current targets (and derivative targets) in the rest frame.
 
     Pointers come from ``settings``, method and options from ``live`` (the
@@ -194,11 +204,10 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
         return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
-    empties = _bound_empties(settings, data)
     locations, matrices = scene_io.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
-    if spec.takes_control_rotation and live.use_control_rotation:
-        derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
+    if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
+        derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
     return targets, derivatives
 
 
@@ -235,7 +244,8 @@ def update(obj, depsgraph) -> bool:
     name = obj.name
     try:
         written = _update(obj, depsgraph)
-        changed = runtime.set_status(name, "")
+        # What the method said of the last frame it computed (P2P Rigid: a pose kept fold-free), else nothing.
+        changed = runtime.set_status(name, runtime.entry(name, rest.bind_id(obj.complex_deform)).note)
     except (Fault, ValueError) as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
         if changed and depsgraph.mode == "RENDER":
@@ -281,9 +291,12 @@ def current_frame(settings, data: rest.Rest, depsgraph) -> np.ndarray:
 
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
-    key = settings_key(live)
+    spec = method_spec(live)
+    empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
+    key = settings_key(live, empties)
+    fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
     frame = current_frame(settings, item.rest, depsgraph)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame))
+    targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame), empties, fixed)
     evaluated = obj.evaluated_get(depsgraph)
     to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ frame
     depths = _control_depths(settings, item.rest)
@@ -387,11 +400,13 @@ def _update(obj, depsgraph) -> bool:
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
     moved = deformer.deform(targets, derivatives)
+    note = getattr(deformer, "message", "")
+    item.note = note[:1].upper() + note[1:]
     positions = _mesh_local(item, to_local, moved)
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
-    overlay.refresh(obj, item, key, targets, derivatives, moved)
+    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer)
     item.signature = signature
     return True
 

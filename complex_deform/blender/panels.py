@@ -54,8 +54,6 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
             layout.prop(settings, "controls")
         for parameter in spec.parameters:
             layout.prop(settings, parameter.setting)
-        if spec.takes_control_rotation:
-            layout.prop(settings, "use_control_rotation")
 
         row = layout.row(align=True)
         if settings.is_bound:
@@ -82,7 +80,7 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
 
 
 class OBJECT_PT_complex_deform_control(bpy.types.Panel):
-    """On a control empty: its Depth (which part is drawn in front where parts overlap)."""
+    """On a control empty: its Depth (which part is drawn in front where parts overlap) and Rotation."""
 
     bl_label = "Complex Deform Control"
     bl_space_type = "PROPERTIES"
@@ -98,6 +96,7 @@ class OBJECT_PT_complex_deform_control(bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(context.object.complex_deform, "depth")
+        layout.prop(context.object.complex_deform, "rotation")
 
 
 def _wrap(text, width):

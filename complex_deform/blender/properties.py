@@ -75,10 +75,14 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
     method: EnumProperty(name="Method", items=method_items, default=methods.get("cauchy_green").number,
                          update=_refresh)
     # ... and one property per method parameter, from the registry (see _add_parameter_properties).
-    use_control_rotation: BoolProperty(
-        name="Use Empty Rotation", default=False, update=_refresh,
-        description="Methods that take it (Point to Point): each empty's rotation and scale about the "
-        "plane's normal also turn and scale the mesh around it",
+    rotation: EnumProperty(
+        name="Rotation", default="AUTO", update=_refresh_users, items=[
+            ("AUTO", "Auto", "The map chooses the rotation around this control (an unrotated empty pins no angle)"),
+            ("FIXED", "Fixed", "The empty's rotation and scale about the plane's normal turn and scale the "
+                               "picture around it"),
+        ],
+        description="Control empties, for the methods that take it (Point to Point, Point to Point \u2014 "
+        "Rigid): whether this empty's rotation is imposed",
     )
     depth: FloatProperty(
         name="Depth", default=0.0, soft_min=-10.0, soft_max=10.0, step=100, options={"ANIMATABLE"},

@@ -233,7 +233,9 @@ class COMPLEX_DEFORM_OT_remesh_plane(bpy.types.Operator):
 
 def _adopt(obj, data, key, deformer) -> None:
     """Store ``data`` as ``obj``'s rest and hand the runtime its deformer (what Bind does after capture)."""
-    data.bind_id = rest.store(obj.complex_deform, data)
+    settings = obj.complex_deform
+    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)  # before store clears them
+    data.bind_id = rest.store(settings, data, [e for e in empties if e is not None])
     runtime.forget(obj.name)
     item = runtime.entry(obj.name, data.bind_id)
     item.rest = data

@@ -6,7 +6,7 @@ complex arrays (an ``(n, 2)`` real array is accepted too); a cage may be
 clockwise or counter-clockwise and columns follow the caller's vertex order.
 """
 
-from . import methods
+from . import methods, p2p_rigid  # p2p_rigid registers its method
 from .binding import Deformer, bind
 from .cauchy_green import cauchy_green, cauchy_green_derivative
 from .harmonic import harmonic
@@ -18,6 +18,7 @@ from .szego import szego_correction
 
 __all__ = [
     "methods",
+    "p2p_rigid",
     "Deformer",
     "bind",
     "cauchy_green",

@@ -208,8 +208,8 @@ def bind(
     if derivative and not spec.has_derivative:
         with_derivative = ", ".join(s.key for s in methods.specs() if s.has_derivative)
         raise ValueError(
-            f"derivative: only {with_derivative} are holomorphic maps "
-            f"with derivative coordinates, not {method}"
+            f"derivative: only {with_derivative} bind their derivative (holomorphic maps; for P2P Rigid "
+            f"the holomorphic part Phi'), not {method}"
         )
     deformer = spec.build(
         cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,

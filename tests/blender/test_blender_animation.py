@@ -63,7 +63,9 @@ def test_p2p_control_rotation_and_smoothness_keyframes(scene):
     collection, empties = bs.empties(CONTROL_SPOTS)
     ref = bs.Reference(plane, cage, "p2p", cage=cage, controls=empties, smoothness=0.02,
                        derivative_targets=list(range(len(empties))))
-    bs.bind(plane, cage=cage, controls=collection, method="P2P", smoothness=0.02, use_control_rotation=True)
+    for empty in empties:
+        empty.complex_deform.rotation = "FIXED"  # every empty's rotation and scale imposed
+    bs.bind(plane, cage=cage, controls=collection, method="P2P", smoothness=0.02)
     spin = empties[4]
     _key(spin, "rotation_euler", 1, 0.0, index=2)
     _key(spin, "rotation_euler", 5, 0.6, index=2)

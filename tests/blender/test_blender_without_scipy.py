@@ -4,6 +4,7 @@ deforms there, and the one that needs SciPy (Harmonic) is not listed."""
 import json
 import textwrap
 
+from complex_deform.core import methods
 from conftest import run_blender_script
 
 SCRIPT = textwrap.dedent("""
@@ -56,7 +57,8 @@ def test_every_listed_method_works_without_scipy(extension_zip, tmp_path):
     assert "Traceback" not in run.stdout + run.stderr
     result = json.loads(run.stdout.split("RESULT ", 1)[1])
     assert "HARMONIC" not in result["listed"] and not result["scipy_loaded"]
-    assert len(result["listed"]) == 7
+    # Every registered method but the one that needs SciPy (the source tree's registry as the reference).
+    assert set(result["listed"]) == {spec.blender_id for spec in methods.specs() if spec.requires != "scipy"}
     for method, (status, shift, error) in result["moved"].items():
         assert status == ["FINISHED"] and error == "", (method, status, error)
         assert shift > 0.01, method  # the cage point or the empty moved the plane
