@@ -25,6 +25,7 @@ def test_zip_is_clean_and_validates(extension_zip):
     assert "__init__.py" in names and "blender_manifest.toml" in names
     assert "core/binding.py" in names and "blender/handlers.py" in names
     assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc") or n.startswith("tests/")]
+    assert not {"demo.py", "raster.py", "samples.py"} & set(names)  # developer tooling stays out
     result = subprocess.run([sys.executable, str(cli()), "validate", str(extension_zip)],
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
