@@ -27,7 +27,7 @@ import numpy as np
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
 from .. import pointcache
-from . import compat, evaluate, rest, runtime, scene_io
+from . import compat, evaluate, guards, rest, runtime, scene_io
 from .scene_io import Fault
 
 CACHE_MODIFIER = "Complex Deform Cache"
@@ -177,6 +177,10 @@ class COMPLEX_DEFORM_OT_bake(bpy.types.Operator):
     bl_idname = "complex_deform.bake"
     bl_label = "Bake Deformation"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.bound_problem(context.active_object, "bake"))
 
     format: EnumProperty(name="Format", items=FORMAT_ITEMS, default="PC2")
     frame_start: IntProperty(name="Start", description="First frame to bake (default: the scene's start)")

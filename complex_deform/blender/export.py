@@ -30,7 +30,7 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
 from mathutils import Matrix
 
 from ..core import image_grid
-from . import evaluate, rest, scene_io
+from . import evaluate, guards, rest, scene_io
 from .bake import PATH_OPTIONS, frames_of, writable_target
 from .scene_io import Fault
 
@@ -227,6 +227,10 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
     bl_idname = "complex_deform.export_image"
     bl_label = "Export Deformed Image"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.mesh_problem(context.active_object, "export"))
 
     filepath: StringProperty(
         name="File Path", subtype="FILE_PATH", options=PATH_OPTIONS,

@@ -3,7 +3,7 @@
 import bpy
 from bpy.props import BoolProperty
 
-from . import evaluate, notices, rest, scene_io
+from . import evaluate, guards, notices, rest, scene_io
 from .scene_io import Fault
 
 
@@ -76,6 +76,10 @@ class COMPLEX_DEFORM_OT_bind(_BindBase, bpy.types.Operator):
     bl_label = "Bind"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.object_mode_problem(context.active_object, "bind"))
+
 
 class COMPLEX_DEFORM_OT_rebind(_BindBase, bpy.types.Operator):
     """Take the current cage and controls as the new rest of the original (rest) vertices"""
@@ -83,6 +87,10 @@ class COMPLEX_DEFORM_OT_rebind(_BindBase, bpy.types.Operator):
     bl_idname = "complex_deform.rebind"
     bl_label = "Rebind"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.bound_problem(context.active_object, "rebind"))
     rebind = True
 
 
@@ -92,6 +100,10 @@ class COMPLEX_DEFORM_OT_unbind(bpy.types.Operator):
     bl_idname = "complex_deform.unbind"
     bl_label = "Unbind"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.bound_problem(context.active_object, "unbind"))
 
     def execute(self, context):
         obj = _active_mesh(context)

@@ -20,7 +20,7 @@ import bpy
 from bpy.props import BoolProperty, FloatVectorProperty
 from mathutils import Vector, geometry
 
-from . import rest
+from . import guards, rest
 
 PICK_RADIUS = 1.5  # a control is hit within this many times its display size of the ray
 DISPLAY_SIZE = 0.03  # a new control's size, as a fraction of its plane's size
@@ -111,10 +111,7 @@ class COMPLEX_DEFORM_OT_pin(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        if context.mode != "OBJECT":
-            cls.poll_message_set("Pins are placed in Object Mode")
-            return False
-        return True
+        return guards.passes(cls, guards.object_mode_context_problem(context, "place pins"))
 
     def execute(self, context):
         origin, direction = Vector(self.ray_origin), Vector(self.ray_direction)

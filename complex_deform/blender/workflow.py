@@ -17,7 +17,7 @@ from mathutils import Vector
 
 from .. import core
 from ..core import outline
-from . import evaluate, image_plane, pins, rest, runtime, scene_io
+from . import evaluate, guards, image_plane, pins, rest, runtime, scene_io
 from .panels import MeshObjectPanel, sidebar_twin
 from .evaluate import artist_message
 from .scene_io import Fault
@@ -25,10 +25,9 @@ from .scene_io import Fault
 
 def _mesh_or_report(operator, context, doing: str):
     obj = context.active_object
-    if obj is None or obj.type != "MESH":
-        kind = "nothing" if obj is None else f"'{obj.name}' ({obj.type.lower()})"
-        operator.report({"ERROR"}, f"Cannot {doing}: the active object is {kind}; "
-                                   "select the plane (a mesh) and make it active")
+    problem = guards.mesh_problem(obj, doing)
+    if problem:
+        operator.report({"ERROR"}, problem)
         return None
     if obj.mode == "EDIT":
         obj.update_from_editmode()  # read what is being edited
@@ -57,6 +56,10 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
     bl_idname = "complex_deform.image_to_plane"
     bl_label = "Deformable Image Plane"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.object_mode_context_problem(context, "make an image plane"))
 
     filepath: StringProperty(name="File", subtype="FILE_PATH", description="Image file to load")
     image_name: StringProperty(name="Image", description="An image already loaded (instead of a file)")
@@ -175,6 +178,10 @@ class COMPLEX_DEFORM_OT_remesh_plane(bpy.types.Operator):
     bl_label = "Remesh Image Plane"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.object_mode_problem(context.active_object, "remesh"))
+
     vertex_count: IntProperty(name="Vertex Count", default=4000, min=16, soft_max=100000, max=1000000,
                               description="About how many vertices the rebuilt plane gets")
 
@@ -252,6 +259,10 @@ class COMPLEX_DEFORM_OT_add_cage(bpy.types.Operator):
     bl_label = "Add Cage"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.mesh_problem(context.active_object, "add a cage"))
+
     point_count: IntProperty(name="Points", default=24, min=3, soft_max=300, max=2000,
                              description="Number of cage points")
     margin: FloatProperty(name="Margin", default=0.1, min=1e-5, soft_max=1.0, subtype="DISTANCE",
@@ -321,6 +332,10 @@ class COMPLEX_DEFORM_OT_add_control(bpy.types.Operator):
     bl_idname = "complex_deform.add_control"
     bl_label = "Add Control"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.mesh_problem(context.active_object, "add a control"))
 
     at: EnumProperty(name="At", default="CURSOR", items=[
         ("CURSOR", "3D Cursor", "One empty at the 3D cursor"),
