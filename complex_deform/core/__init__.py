@@ -8,6 +8,7 @@ clockwise or counter-clockwise and columns follow the caller's vertex order.
 
 from .binding import METHODS, Deformer, bind
 from .cauchy_green import cauchy_green, cauchy_green_derivative
+from .errors import InputError
 from .harmonic import harmonic
 from .live import LiveDeformer, live
 from .mean_value import mean_value
@@ -22,6 +23,7 @@ __all__ = [
     "cauchy_green",
     "cauchy_green_derivative",
     "harmonic",
+    "InputError",
     "live",
     "LiveDeformer",
     "mean_value",

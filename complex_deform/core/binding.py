@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
+from .errors import InputError
+from .mls import check_distinct  # chunked: holds no (p, p) matrix
 from .geometry import (
     BOUNDARY_TOL,
     Cage,
     as_points,
-    check_distinct,
     check_inside,
     make_cage,
     outside_error,
@@ -67,7 +68,7 @@ class Deformer:
         return self.matrix.nbytes + extra
 
     def _check_targets(self, targets, count, name):
-        values = as_points(targets, name)
+        values = _bounded(as_points(targets, name), name)
         if values.size != count:
             raise ValueError(
                 f"{name}: expected {count} value(s), one per "
@@ -128,6 +129,38 @@ class CallableDeformer(Deformer):
         return self.engine.deform(values)
 
 
+# Targets larger than this are refused: the product of a coordinate row with
+# them must stay finite in float32 (sqrt of its largest value, 1.8e19).
+TARGET_LIMIT = float(np.sqrt(np.finfo(np.float32).max))
+
+
+def _bounded(values: np.ndarray, name: str) -> np.ndarray:
+    """``values``, refused if any is so large that the deformed points could overflow."""
+    big = np.flatnonzero(np.abs(values) > TARGET_LIMIT)
+    if big.size:
+        raise InputError(
+            f"{name}: {big.size} value(s) are larger than {TARGET_LIMIT:.1e} in size "
+            f"(first at index {big[0]}: {values[big[0]]:.3g}), which would overflow; "
+            "move the cage or controls back near the mesh"
+        )
+    return values
+
+
+def _check_memory_limit(limit) -> int:
+    """A positive number of bytes (an int or a finite float), else an ``InputError``."""
+    if isinstance(limit, (bool, np.bool_)) or not isinstance(limit, (int, float, np.integer, np.floating)):
+        raise InputError(f"memory_limit must be a number of bytes, got {limit!r}")
+    if not np.isfinite(limit) or limit <= 0:
+        raise InputError(f"memory_limit must be a positive number of bytes, got {limit!r}")
+    return int(limit)
+
+
+def _check_flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def _storage_dtypes(dtype):
     complex_dtype = np.dtype(dtype)
     if complex_dtype not in (np.complex64, np.complex128):
@@ -136,15 +169,20 @@ def _storage_dtypes(dtype):
     return complex_dtype, np.dtype(real_dtype)
 
 
-def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> None:
-    need = m * k * itemsize
+def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str, working: int = 0) -> None:
+    """Refuse, before any work, a bind whose matrix and temporaries exceed ``limit`` bytes."""
+    need = m * k * itemsize + working
     if need > limit:
-        raise ValueError(
-            f"bind: the {method} matrix for {m} points x {k} columns needs "
-            f"{need / 2**20:.0f} MiB, over the limit of {limit / 2**20:.0f} MiB; "
-            "use fewer mesh vertices, a cage with fewer points, a control-point "
-            "method (P2P stores one column per control point), or raise memory_limit"
-        )
+        raise InputError(memory_message(f"the {method} matrix for {m} points x {k} columns", need, limit))
+
+
+def memory_message(what: str, need: int, limit: int) -> str:
+    """The over-budget message (the Blender side names its own settings for the last clause)."""
+    return (
+        f"bind: {what} needs {need / 2**20:.0f} MiB, over the limit of "
+        f"{limit / 2**20:.0f} MiB; use fewer mesh vertices, a cage with fewer points, a "
+        "control-point method (P2P stores one column per control point), or raise memory_limit"
+    )
 
 
 def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
@@ -189,14 +227,15 @@ def bind(
     whose argument the local rotation (zero where the map folds).
     """
     if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        raise InputError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    memory_limit = _check_memory_limit(memory_limit)
+    allow_outside = _check_flag(allow_outside, "allow_outside")
+    derivative = _check_flag(derivative, "derivative")
     started = time.perf_counter()
     complex_dtype, real_dtype = _storage_dtypes(dtype)
     z = as_points(points, "points")
     needs_cage = method in CAGE_METHODS or method == "p2p"
     cage = make_cage(cage) if (needs_cage or cage is not None) else None
-    if method == "mean_value" and not allow_outside:
-        check_inside(cage, z, "points")  # Cauchy–Green methods check on the way, harmonic itself
     controls = None
     if method in CONTROL_METHODS:
         controls = as_points([] if control_points is None else control_points, "control_points")
@@ -280,20 +319,22 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
 
 
 def _bind_mls(kind):
-    def build(*, z, controls, complex_dtype, real_dtype, memory_limit, params, **_):
-        from .mls import RigidMLS, mls
+    def build(*, cage, z, controls, complex_dtype, real_dtype, memory_limit, allow_outside, params, **_):
+        from .mls import RigidMLS, mls, working_bytes
 
         _no_params(f"mls_{kind}", params, ("alpha",))
         if controls.size == 0:
-            raise ValueError(f"control_points: MLS {kind} needs at least one control point")
+            raise InputError(f"control_points: MLS {kind} needs at least one control point")
         itemsize = real_dtype.itemsize if kind == "affine" else complex_dtype.itemsize
         _check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
-                      itemsize, memory_limit, f"MLS {kind}")
+                      itemsize, memory_limit, f"MLS {kind}", working_bytes(controls.size))
+        if cage is not None and not allow_outside:
+            check_inside(cage, z, "points")  # the API's promise: a cage bounds the points too
         if kind == "rigid":
             engine = RigidMLS(controls, z, dtype=complex_dtype, **params)
             return CallableDeformer("mls_rigid", np.zeros((z.size, 0), complex_dtype), controls, engine=engine)
-        weights = mls(controls, z, kind=kind, **params)
         dtype = real_dtype if kind == "affine" else complex_dtype
+        weights = mls(controls, z, kind=kind, dtype=dtype, **params)
         # One control: its coordinate is the constant 1; the rest offset makes it a translation.
         offset = (z - controls[0]).astype(complex_dtype) if controls.size == 1 else None
         return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset)
@@ -302,7 +343,7 @@ def _bind_mls(kind):
 
 
 def _bind_real(name):
-    def build(*, cage, z, real_dtype, memory_limit, params, **_):
+    def build(*, cage, z, real_dtype, memory_limit, allow_outside, params, **_):
         # Modules, not the package attributes: the package re-exports these
         # functions under the modules' own names.
         from .harmonic import harmonic
@@ -310,13 +351,18 @@ def _bind_real(name):
 
         # The baselines compute in float64; a float32 store is a second copy.
         itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
-        _check_memory(z.size, cage.n, itemsize, memory_limit, name)
+        # Checked before anything that costs m x n work (the inside test does).  Mean
+        # value's chunks hold about 8 complex temporaries; harmonic budgets its own mesh.
+        working = cg.CHUNK_ENTRIES * 8 * 16 if name == "mean_value" else 0
+        _check_memory(z.size, cage.n, itemsize, memory_limit, name, working)
         if name == "mean_value":
             _no_params(name, params)
+            if not allow_outside:
+                check_inside(cage, z, "points")
             weights = mean_value(cage, z)
         else:
             _no_params(name, params, ("resolution",))
-            weights = harmonic(cage, z, **params)
+            weights = harmonic(cage, z, memory_limit=memory_limit - z.size * cage.n * itemsize, **params)
         # The baselines return caller order already (they take the Cage).
         return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices))
 

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InputError
 from .geometry import (
     BOUNDARY_TOL,
     Cage,
@@ -80,9 +81,16 @@ JITTER = 1e-6
 SOLVE_BLOCK = 16
 # Rounds of boundary-segment splitting before giving up on conformity.
 MAX_SPLIT_ROUNDS = 40
+# The most mesh nodes harmonic builds: the sparse factorisation's time and
+# memory grow faster than the nodes (65,000 nodes: 9 s, 650 MB; 17,000:
+# 1.4 s, 190 MB), so this keeps a bind within a few seconds on any cage.
+MAX_NODES = 30_000
+# Peak bytes per mesh node (mesh, P2 elements, factorisation), measured with
+# some margin; the memory limit of a bind is checked against it.
+BYTES_PER_NODE = 12_000
 
 
-def harmonic(cage, z, resolution: int | None = None) -> np.ndarray:
+def harmonic(cage, z, resolution: int | None = None, memory_limit: int | None = None) -> np.ndarray:
     """Harmonic coordinates ``(m, n)`` float64 of points ``z`` inside ``cage``.
 
     ``resolution`` is the number of cells of the coarsest mesh spacing
@@ -93,13 +101,16 @@ def harmonic(cage, z, resolution: int | None = None) -> np.ndarray:
     halves every spacing, divides the error by about 8 and multiplies the
     work by about 4.  Columns follow the caller's vertex order.  Raises
     ``ValueError`` for points outside the cage: harmonic coordinates are
-    only defined inside.
+    only defined inside.  The mesh is refused (an ``InputError``, before it
+    is triangulated or solved) when it would need more than ``MAX_NODES``
+    nodes or more than ``memory_limit`` bytes of work.
     """
     cage = make_cage(cage)
     z = as_points(z, "points")
     resolution = default_resolution(cage) if resolution is None else _check_resolution(resolution)
     check_inside(cage, z, "points")
-    elements = _QuadraticElements(_Mesh.build(cage, resolution))
+    budget = _NodeBudget(resolution, memory_limit)
+    elements = _QuadraticElements(_Mesh.build(cage, resolution, budget))
     interpolate = elements.interpolation(z)
     # Written straight into the caller's column order: no (m, n) copy at the end.
     caller_column = cage.from_caller(np.arange(cage.n))
@@ -122,10 +133,38 @@ def default_resolution(cage) -> int:
 
 def _check_resolution(resolution) -> int:
     if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)):
-        raise ValueError(f"resolution must be an integer number of grid cells, got {resolution!r}")
+        raise InputError(f"resolution must be an integer number of grid cells, got {resolution!r}")
     if resolution < 4:
-        raise ValueError(f"resolution must be at least 4 grid cells, got {resolution}")
+        raise InputError(f"resolution must be at least 4 grid cells, got {resolution}")
     return int(resolution)
+
+
+class _NodeBudget:
+    """How many mesh nodes a bind may build: ``MAX_NODES``, fewer under a memory limit."""
+
+    def __init__(self, resolution: int, memory_limit: int | None):
+        self.resolution = resolution
+        self.limit = MAX_NODES
+        self.memory_limit = memory_limit
+        if memory_limit is not None:
+            self.limit = min(MAX_NODES, max(int(memory_limit) // BYTES_PER_NODE, 0))
+
+    def check(self, nodes: int) -> None:
+        """Refuse a mesh of ``nodes`` nodes before any work on it."""
+        if nodes <= self.limit:
+            return
+        if self.limit < MAX_NODES:
+            raise InputError(
+                f"harmonic: the mesh needs more than {nodes} nodes, about {nodes * BYTES_PER_NODE / 2**20:.0f} "
+                f"MiB, over the memory limit of {self.memory_limit / 2**20:.0f} MiB; raise memory_limit, "
+                "use fewer mesh vertices, or pick Mean Value (the closest baseline)"
+            )
+        raise InputError(
+            f"harmonic: the cage needs a mesh of more than {nodes} nodes (the most is {MAX_NODES}) at "
+            f"resolution {self.resolution}: it has parts far thinner than it is long, or many short edges; "
+            "widen its thin parts, use fewer cage points, or pick Mean Value (the closest baseline)"
+        )
+
 
 
 def _xy(points: np.ndarray) -> np.ndarray:
@@ -164,7 +203,7 @@ class _Boundary:
         self.cage, self.edge, self.t = cage, edge, t
 
     @classmethod
-    def resampled(cls, cage: Cage, size: _SizeField) -> "_Boundary":
+    def resampled(cls, cage: Cage, size: _SizeField, budget: "_NodeBudget") -> "_Boundary":
         """Bisect the cage edges until no segment is longer than the target spacing."""
         boundary = cls(cage, np.arange(cage.n), np.zeros(cage.n))
         while True:
@@ -173,6 +212,7 @@ class _Boundary:
             long = np.abs(following - ends) > size(0.5 * (ends + following), 0.0)
             if not long.any():
                 return boundary
+            budget.check(boundary.size + np.count_nonzero(long))
             boundary = boundary.split(np.flatnonzero(long))
 
     @property
@@ -271,13 +311,16 @@ class _Mesh:
         self.sides = sides[inside]
 
     @classmethod
-    def build(cls, cage: Cage, resolution: int) -> "_Mesh":
+    def build(cls, cage: Cage, resolution: int, budget: "_NodeBudget | None" = None) -> "_Mesh":
         from scipy.spatial import Delaunay
 
+        budget = budget or _NodeBudget(resolution, None)
         size = _SizeField(cage, resolution)
-        boundary = _Boundary.resampled(cage, size)
+        boundary = _Boundary.resampled(cage, size, budget)
         interior = _interior_nodes(cage, size)
         for _ in range(MAX_SPLIT_ROUNDS):
+            # Checked before each triangulation: a thin cage grows the boundary every round.
+            budget.check(boundary.size + interior.size)
             nodes = np.concatenate([boundary.points, interior])
             triangulation = Delaunay(_xy(nodes))
             sides = _side_segments(triangulation.simplices, boundary.size)
@@ -287,7 +330,7 @@ class _Mesh:
                 break
             boundary = boundary.split(missing)
         else:
-            raise ValueError(
+            raise InputError(
                 f"harmonic: the mesh did not conform to the cage after {MAX_SPLIT_ROUNDS} "
                 f"rounds of refinement; the cage has features far finer than the grid "
                 f"(resolution {resolution}): raise resolution or simplify the cage"

@@ -15,11 +15,21 @@ control points ``p_i``, with centroids ``p* = sum w_i p_i / sum w_i`` and
 * Rigid: the similarity's ``a (v - p*)`` rescaled to length ``|v - p*|``;
   not linear in the targets, so :class:`RigidMLS` precomputes two matrices.
 
-The weights are divided by their largest value per point, which changes
-nothing (every formula is homogeneous in them) but keeps them finite next to
-a control point; a point that coincides with one gets a unit row.  One
-control point cannot define a similarity or affine map: ``mls`` then returns
-the constant coordinate (a column of ones), and the caller that wants a
+The weights are computed from logarithms and normalised by the ``r``-th
+largest (``r`` = 2 for similarity and rigid, 3 for affine: the fewest
+controls that determine the map), then clipped to ``e^(+-WEIGHT_RANGE)``
+around it.  Every formula is homogeneous in the weights, so the
+normalisation changes nothing; the clipping changes the result by about
+``e^-WEIGHT_RANGE`` relative, and in exchange no weight under- or overflows
+for any ``alpha`` up to ``MAX_ALPHA``, at any distance from the controls
+(a point on a control point gets the largest weight, ``e^WEIGHT_RANGE``,
+and so that control's target up to the same rounding).  The affine fit is
+solved as a weighted least-squares problem in homogeneous coordinates by
+Householder QR with its rows sorted by weight, which is accurate row by row
+however graded the weights are (Cox & Higham 1998); the 2 x 2 normal
+equations would square the weight range's condition number.  One control
+point cannot define a similarity or affine map: ``mls`` then returns the
+constant coordinate (a column of ones), and the caller that wants a
 translation adds ``v - p_1`` itself; :class:`RigidMLS` translates.
 """
 
@@ -28,28 +38,41 @@ from __future__ import annotations
 import numpy as np
 
 from .cauchy_green import _chunk_rows
-from .geometry import COINCIDENT_TOL, as_points, check_distinct, polygon_scale
+from .errors import InputError
+from .geometry import COINCIDENT_TOL, as_points, polygon_scale
 
 KINDS = ("similarity", "affine")
-# A point this close to a control point (relative to the extent of the
-# control points and the points) is on it.
-SNAP_TOL = 1e-12
+# The largest alpha accepted (weights fall off like distance**(-2 alpha);
+# the usual value is 1, and beyond a few dozen the map is nearest-control).
+MAX_ALPHA = 1000.0
+# Weights are clipped to e^(+-WEIGHT_RANGE) around the r-th largest: their
+# squares and products stay far inside float64, and what is cut is e^-300.
+WEIGHT_RANGE = 300.0
+# Affine MLS refuses controls whose spread across their best-fit line is
+# below this fraction of their spread along it: the fit across the line
+# would amplify a rounding error of the positions by more than 1e6.
+COLLINEAR_TOL = 1e-6
+# Bytes of float64 temporaries per (point, control) entry of one chunk.
+WORK_BYTES_PER_ENTRY = 160
 
 
-def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0) -> np.ndarray:
+def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0, dtype=None) -> np.ndarray:
     """MLS coordinates ``(m, p)``: ``f(v) = coords @ targets``.
 
     ``kind="similarity"`` gives complex coordinates (targets complex);
     ``kind="affine"`` gives real ones (``coords @ targets`` for complex
-    targets, or for their x and y separately).
+    targets, or for their x and y separately).  ``alpha`` is in
+    ``(0, MAX_ALPHA]``.  ``dtype`` (complex128 / float64 by default) is the
+    stored precision; the work is float64 either way, chunk by chunk.
     """
     if kind not in KINDS:
         hint = "; rigid MLS is not linear in the targets: use RigidMLS" if kind == "rigid" else ""
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}{hint}")
+        raise InputError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}{hint}")
     z = as_points(z, "points")
-    controls, scale = _check_controls(control_points, z)
+    controls, _ = _check_controls(control_points, z)
     alpha = _check_alpha(alpha)
-    dtype = np.complex128 if kind == "similarity" else np.float64
+    if dtype is None:
+        dtype = np.complex128 if kind == "similarity" else np.float64
     if controls.size == 1:
         return np.ones((z.size, 1), dtype=dtype)
     if kind == "affine":
@@ -57,9 +80,14 @@ def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0) -> np.n
     coefficients = _similarity_chunk if kind == "similarity" else _affine_chunk
     out = np.empty((z.size, controls.size), dtype=dtype)
     for rows in _row_chunks(z.size, controls.size):
-        fit = _Fit(controls, z[rows], alpha, scale)
-        out[rows] = fit.interpolate(coefficients(fit))
+        fit = _Fit(controls, z[rows], alpha, rank=3 if kind == "affine" else 2)
+        out[rows] = _finite(coefficients(fit), kind)
     return out
+
+
+def working_bytes(n_controls: int) -> int:
+    """Bytes of temporaries ``mls`` and :class:`RigidMLS` hold at once (one chunk)."""
+    return _chunk_rows(n_controls) * n_controls * WORK_BYTES_PER_ENTRY
 
 
 class RigidMLS:
@@ -80,7 +108,7 @@ class RigidMLS:
             raise ValueError(f"dtype must be complex64 or complex128, got {dtype}")
         real_dtype = np.float32 if dtype == np.complex64 else np.float64
         z = as_points(z, "points")
-        self.control_points, scale = _check_controls(control_points, z)
+        self.control_points, _ = _check_controls(control_points, z)
         alpha = _check_alpha(alpha)
         p = self.control_points.size
         self.dtype = dtype
@@ -88,11 +116,9 @@ class RigidMLS:
         self._centroid = np.empty((z.size, p), dtype=real_dtype)
         self._offset = np.empty(z.size, dtype=dtype)
         for rows in _row_chunks(z.size, p):
-            fit = _Fit(self.control_points, z[rows], alpha, scale)
-            rotation = fit.weights * np.conj(fit.centred) * fit.offset[:, None]
-            rotation[fit.snapped] = 0.0
-            self._rotation[rows] = rotation
-            self._centroid[rows] = fit.interpolate(fit.weights / fit.total[:, None])
+            fit = _Fit(self.control_points, z[rows], alpha, rank=2)
+            self._rotation[rows] = _finite(fit.weights * np.conj(fit.centred) * fit.offset[:, None], "rigid")
+            self._centroid[rows] = _finite(fit.weights / fit.total[:, None], "rigid")
             self._offset[rows] = fit.offset
 
     @property
@@ -126,59 +152,74 @@ class RigidMLS:
 class _Fit:
     """Per-point weights and centred positions for a chunk of points.
 
-    ``weights`` are divided by their row maximum; ``centred`` holds
-    ``p_i - p*`` and ``offset`` ``v - p*``; ``snapped`` marks points on a
-    control point, ``nearest`` the closest control point of each.
+    ``weights`` are normalised by the ``rank``-th largest per point and
+    clipped (module notes); ``relative`` holds ``p_i - anchor`` with the
+    anchor the nearest control point, ``centred`` ``p_i - p*`` and ``offset``
+    ``v - p*``.
     """
 
-    def __init__(self, controls: np.ndarray, z: np.ndarray, alpha: float, scale: float):
+    def __init__(self, controls: np.ndarray, z: np.ndarray, alpha: float, rank: int):
         distance = np.abs(controls[None, :] - z[:, None])
-        self.nearest = np.argmin(distance, axis=1)
-        closest = distance[np.arange(z.size), self.nearest]
-        self.snapped = closest <= SNAP_TOL * scale
-        with np.errstate(divide="ignore", invalid="ignore"):
-            weights = (closest[:, None] / distance) ** (2 * alpha)
-        weights[self.snapped] = 0.0
-        weights[self.snapped, self.nearest[self.snapped]] = 1.0
+        with np.errstate(divide="ignore"):
+            log_weights = -2.0 * alpha * np.log(distance)  # +inf on a control point
+        rank = min(rank, controls.size)
+        pivot = -np.partition(-log_weights, rank - 1, axis=1)[:, rank - 1:rank]
+        self.log_weights = np.clip(log_weights - pivot, -WEIGHT_RANGE, WEIGHT_RANGE)
+        weights = np.exp(self.log_weights)
         self.weights = weights
         self.total = weights.sum(axis=1)
         # Measure from the nearest control point: next to it the centroid is
         # within rounding of it, and p^ = p - p* would lose all its digits.
-        anchor = controls[self.nearest]
-        relative = controls[None, :] - anchor[:, None]
-        shift = np.sum(weights * relative, axis=1) / self.total
-        self.centred = relative - shift[:, None]
-        self.offset = (z - anchor) - shift
+        anchor = controls[np.argmin(distance, axis=1)]
+        self.relative = controls[None, :] - anchor[:, None]
+        self.position = z - anchor
+        shift = np.sum(weights * self.relative, axis=1) / self.total
+        self.centred = self.relative - shift[:, None]
+        self.offset = self.position - shift
 
-    def interpolate(self, coefficients: np.ndarray) -> np.ndarray:
-        """Give snapped points, and any whose fit under- or overflowed, a unit row."""
-        bad = self.snapped | ~np.isfinite(coefficients).all(axis=1)
-        if bad.any():
-            coefficients[bad] = 0.0
-            coefficients[bad, self.nearest[bad]] = 1.0
-        return coefficients
+
+def _finite(coefficients: np.ndarray, kind: str) -> np.ndarray:
+    """The coefficients, or an error: a fit that failed is never silently replaced."""
+    if not np.isfinite(coefficients).all():
+        raise ValueError(
+            f"MLS {kind}: the fit failed (non-finite coefficients) at some points; "
+            "please report this with the control points"
+        )
+    return coefficients
 
 
 def _similarity_chunk(fit: _Fit) -> np.ndarray:
-    """``c_j = w_j (1 / sum w + (v - p*) conj(p^_j) / mu)``."""
+    """``c_j = w_j (1 / sum w + (v - p*) conj(p^_j) / mu)``: every sum is of like-signed terms."""
     mu = np.sum(fit.weights * np.abs(fit.centred) ** 2, axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return fit.weights * (
-            1.0 / fit.total[:, None] + (fit.offset / mu)[:, None] * np.conj(fit.centred)
-        )
+    return fit.weights * (1.0 / fit.total[:, None] + (fit.offset / mu)[:, None] * np.conj(fit.centred))
 
 
 def _affine_chunk(fit: _Fit) -> np.ndarray:
-    """``A_j = w_j ((v - p*) M^-1 p^_j^T + 1 / sum w)`` with the 2 x 2 inverse written out."""
-    x, y = fit.centred.real, fit.centred.imag
-    w = fit.weights
-    mxx, mxy, myy = np.sum(w * x * x, 1), np.sum(w * x * y, 1), np.sum(w * y * y, 1)
-    det = mxx * myy - mxy * mxy
-    ux, uy = fit.offset.real, fit.offset.imag
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gx = (ux * myy - uy * mxy) / det
-        gy = (uy * mxx - ux * mxy) / det
-        return w * (gx[:, None] * x + gy[:, None] * y + 1.0 / fit.total[:, None])
+    """``A_j``: the weighted fit ``[1, x, y] T ~ q`` solved by row-sorted Householder QR.
+
+    With ``B = sqrt(W) [1, x, y]`` (positions relative to the anchor) and
+    ``B = Q R``, ``f(v) = [1, v] R^-1 Q^T sqrt(W) q``, so
+    ``A_j = sqrt(w_j) ([1, v] R^-1) . Q_j``.  Columns are scaled to unit
+    size first (that leaves the solution unchanged) and rows are sorted by
+    weight, as row-wise stability needs.
+    """
+    rows, p = fit.weights.shape
+    order = np.argsort(-fit.log_weights, axis=1, kind="stable")
+    root = np.sqrt(np.take_along_axis(fit.weights, order, axis=1))
+    relative = np.take_along_axis(fit.relative, order, axis=1)
+    size = np.max(np.abs(relative), axis=1)[:, None]
+    # The constant column first: next to a control point its row dominates that column alone.
+    design = np.stack([np.ones((rows, p)), relative.real / size, relative.imag / size], axis=2)
+    q, r = np.linalg.qr(root[:, :, None] * design)
+    point = np.stack([np.ones(rows), fit.position.real / size[:, 0], fit.position.imag / size[:, 0]], axis=1)
+    # Solve u R = [1, v] (R upper triangular) by substitution: three unknowns.
+    u = np.empty((rows, 3))
+    for k in range(3):
+        u[:, k] = (point[:, k] - np.einsum("ij,ij->i", u[:, :k], r[:, :k, k])) / r[:, k, k]
+    sorted_coefficients = root * np.einsum("ik,ijk->ij", u, q)
+    out = np.empty_like(sorted_coefficients)
+    np.put_along_axis(out, order, sorted_coefficients, axis=1)
+    return out
 
 
 def _check_controls(control_points, z: np.ndarray):
@@ -190,20 +231,22 @@ def _check_controls(control_points, z: np.ndarray):
     """
     controls = as_points(control_points, "control_points")
     if controls.size == 0:
-        raise ValueError("control_points: MLS needs at least one control point")
+        raise InputError("control_points: MLS needs at least one control point")
     scale = polygon_scale(np.concatenate([controls, z]))
     check_distinct(controls, scale, "control_points")
     return controls, scale
 
 
 def _check_alpha(alpha) -> float:
+    if isinstance(alpha, (bool, np.bool_, str, bytes)):
+        raise InputError(f"alpha must be a number in (0, {MAX_ALPHA:g}], got {alpha!r}")
     try:
         value = float(alpha)
     except (TypeError, ValueError):
-        raise ValueError(f"alpha must be a positive number, got {alpha!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(
-            f"alpha must be a positive number (the weight falloff; 1 is usual), got {alpha!r}"
+        raise InputError(f"alpha must be a number in (0, {MAX_ALPHA:g}], got {alpha!r}") from None
+    if not np.isfinite(value) or not 0 < value <= MAX_ALPHA:
+        raise InputError(
+            f"alpha must be a number in (0, {MAX_ALPHA:g}] (the weight falloff; 1 is usual), got {alpha!r}"
         )
     return value
 
@@ -213,11 +256,39 @@ def _check_not_collinear(controls: np.ndarray) -> None:
     centred = controls - controls.mean()
     singular = np.linalg.svd(np.column_stack([centred.real, centred.imag]), compute_uv=False)
     if singular[-1] <= COINCIDENT_TOL * singular[0]:
-        raise ValueError(
+        raise InputError(
             f"control_points: affine MLS needs at least three control points that "
             f"are not on one line, got {controls.size} collinear ones; add a point "
             "off the line or use the similarity or rigid kind"
         )
+    if singular[-1] <= COLLINEAR_TOL * singular[0]:
+        raise InputError(
+            f"control_points: affine MLS needs control points spread across a line, but these "
+            f"{controls.size} are nearly on one (spread across it {singular[-1] / singular[0]:.1e} "
+            "of that along it), so the fit across the line is ill-conditioned; move a point off "
+            "the line or use the similarity or rigid kind"
+        )
+
+
+def check_distinct(z: np.ndarray, scale: float, name: str) -> None:
+    """Raise ``InputError`` if two points coincide (relative to ``scale``).
+
+    Pairwise gaps chunk by chunk, so the check holds at most one chunk of
+    the ``(p, p)`` gaps (``geometry.check_distinct`` holds them all).
+    """
+    step = _chunk_rows(z.size)
+    for start in range(0, z.size, step):
+        block = z[start:start + step]
+        gaps = np.abs(block[:, None] - z[None, :])
+        rows = np.arange(block.size)
+        gaps[rows, start + rows] = np.inf
+        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        if gaps[i, j] <= COINCIDENT_TOL * scale:
+            a, b = sorted((start + int(i), int(j)))
+            raise InputError(
+                f"{name}: points {a} and {b} coincide at ({z[a].real:.6g}, {z[a].imag:.6g}); "
+                "move or delete one of them"
+            )
 
 
 def _row_chunks(m: int, width: int):
