@@ -4,10 +4,10 @@ Thin by design: it reads the scene into the cage's plane, calls
 ``complex_deform.core`` and writes vertices back (see ``evaluate``).
 """
 
-from . import bake, export, handlers, operators, output_panel, panels, properties, workflow
+from . import bake, export, handlers, operators, output_panel, panels, preferences, properties, workflow
 
 # Registration order: properties before the UI that shows them.
-_modules = (properties, operators, panels, handlers, bake, export, output_panel, workflow)
+_modules = (preferences, properties, operators, panels, handlers, bake, export, output_panel, workflow)
 
 
 def register():

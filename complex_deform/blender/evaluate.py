@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from .. import core
-from . import overlay, rest, runtime, scene_io
+from . import overlay, preferences, rest, runtime, scene_io
 from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
 from .scene_io import Fault
 
@@ -56,8 +56,9 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
                          "put empties in the Controls collection and rebind")
     if method in CAGE_METHODS and data.cage.size == 0:
         raise ValueError(f"the {_label(method)} method needs a cage curve: set Cage and rebind")
+    budget = preferences.memory_limit_bytes()
     if method in CAGE_METHODS - CONTROL_METHODS:
-        return core.bind(core_method(method), data.cage, xy, derivative=derivative)
+        return core.bind(core_method(method), data.cage, xy, derivative=derivative, memory_limit=budget)
     cage = data.cage if data.cage.size else None
     params = {}
     if method == "P2P":
@@ -65,7 +66,8 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
         params = {"smoothness": smoothness, "exact": exact}
         if use_rotation:
             params["derivative_targets"] = list(range(data.controls.size))
-    return core.bind(core_method(method), cage, xy, data.controls, derivative=derivative, **params)
+    return core.bind(core_method(method), cage, xy, data.controls, derivative=derivative,
+                     memory_limit=budget, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -81,6 +83,9 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
     if obj.mode == "EDIT":
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    linked = linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared)
@@ -117,7 +122,10 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
 
     cage_xy = np.zeros(0, complex)
     if cage is not None:
-        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, scene_io.cage_world(cage, depsgraph)))
+        _check_cage_scale(cage, depsgraph)
+        world = scene_io.cage_world(cage, depsgraph)
+        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, world))
+        _check_cage_area(cage, world, cage_xy)
     controls = axes = np.zeros(0, complex)
     if empties:
         locations, matrices = scene_io.empties_world(empties, depsgraph)
@@ -135,6 +143,33 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     return data, deformer
 
 
+def linked_problem(obj) -> str | None:
+    """Why ``obj`` cannot be bound or written: its mesh comes from another .blend file."""
+    for block in (obj, obj.data):
+        library = getattr(block, "library", None)
+        if library is not None:
+            return (f"'{block.name}' is linked from library '{library.filepath}': its vertices cannot be "
+                    "changed here; make it local (Object > Relations > Make Local), then Bind")
+    return None
+
+
+def _check_cage_scale(cage, depsgraph) -> None:
+    """A cage object scaled to zero in its plane would collapse the mesh onto a point or a line."""
+    matrix = scene_io.as_array(cage.evaluated_get(depsgraph).matrix_world)[:3, :2]
+    if np.linalg.svd(matrix, compute_uv=False)[-1] <= 1e-9 * max(np.abs(matrix).max(), 1e-300):
+        raise Fault(f"the cage '{cage.name}' is scaled to zero (its Scale in X or Y is 0): "
+                    "give it a non-zero Scale")
+
+
+def _check_cage_area(cage, world: np.ndarray, in_plane: np.ndarray) -> None:
+    """A cage whose points lie on a line of its XY plane (seen edge-on) encloses no area."""
+    extent = np.ptp(world, axis=0).max() if world.size else 0.0
+    doubled = np.sum((np.conj(in_plane) * np.roll(in_plane, -1)).imag) if in_plane.size else 0.0
+    if abs(doubled) <= 1e-9 * extent * extent:
+        raise Fault(f"cage curve: the cage '{cage.name}' has zero area in its own XY plane (it is seen "
+                    "edge-on, or its points are on a line): draw it in the curve's XY plane around the mesh")
+
+
 def bind(obj, depsgraph) -> rest.Rest:
     """Bind (or rebind) ``obj``; on any error nothing in the scene has changed."""
     data, deformer = capture(obj, depsgraph)
@@ -149,18 +184,33 @@ def bind(obj, depsgraph) -> rest.Rest:
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
     item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
+    item.written = scene_io.mesh_positions(obj.data)
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
     return data
 
 
 def unbind(obj) -> str:
-    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''."""
+    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''.
+
+    Always succeeds: what cannot be restored (a linked mesh, damaged rest
+    data, changed topology) is left as it is and named in the warning.
+    """
     settings = obj.complex_deform
     warning = ""
-    if rest.is_bound(settings):
-        data = rest.load(settings)
-        if data.n_vertices == len(obj.data.vertices):
+    linked = linked_problem(obj)
+    if linked:
+        warning = f"its rest shape was not restored: {linked[0].lower() + linked[1:]}"
+    elif rest.is_bound(settings):
+        try:
+            data = rest.load(settings)
+        except (KeyError, ValueError, TypeError) as problem:
+            data = None
+            warning = (f"its stored rest data is damaged ({type(problem).__name__}: {problem}); the mesh was "
+                       "left as it is (the rest shape could not be restored)")
+        if data is None:
+            pass
+        elif data.n_vertices == len(obj.data.vertices):
             untouched = scene_io.restore_positions(obj.data, data.positions, data.keys)
             if untouched:
                 warning = (f"the shape keys {', '.join(untouched)} were added after bind and were left as "
@@ -169,7 +219,8 @@ def unbind(obj) -> str:
             warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
                        "its rest positions could not be restored")
     rest.clear(settings)
-    overlay.remove(obj.data)  # an unbound mesh has no map to show
+    if not linked:
+        overlay.remove(obj.data)  # an unbound mesh has no map to show
     runtime.forget(obj.name)
     runtime.set_status(obj.name, "")
     return warning
@@ -204,6 +255,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
         problem = scene_io.cage_problem(cage)
         if problem:
             raise Fault(f"{problem}, then Rebind")
+        _check_cage_scale(cage, depsgraph)
         points = scene_io.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
@@ -325,6 +377,9 @@ def _update(obj, depsgraph) -> bool:
     if obj.mode == "EDIT":
         raise Fault(f"paused while '{obj.name}' is in Edit Mode; vertex edits made now are not kept "
                     "(the rest shape was stored at bind): to reshape the mesh, Unbind, edit, then Bind")
+    linked = linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared + ", then Rebind")
@@ -332,6 +387,13 @@ def _update(obj, depsgraph) -> bool:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")
     source = _deformation_input(mesh, data.positions, data.keys)
+    current = scene_io.mesh_positions(mesh)
+    if item.written is None:
+        item.written = current  # after a reload or undo the mesh shows the deformer's last write
+    elif not np.array_equal(current, item.written):
+        raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
+                    "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
+                    "or Rebind to deform again")
     # Settings come from the original: the animation system writes animated
     # values back to it for the active depsgraph, while the evaluated copy can
     # be stale (it is not re-evaluated when only ID properties change).
@@ -340,6 +402,7 @@ def _update(obj, depsgraph) -> bool:
         if item.signature == "disabled":
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
+        item.written = scene_io.mesh_positions(mesh)
         overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
@@ -351,6 +414,7 @@ def _update(obj, depsgraph) -> bool:
     moved = deformer.deform(targets, derivatives)
     positions = _mesh_local(item, to_local, moved)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
+    item.written = scene_io.mesh_positions(mesh)
     overlay.refresh(obj, item, key, targets, derivatives, moved)
     item.signature = signature
     return True
@@ -361,12 +425,24 @@ _CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empti
                ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
 
 
+# The core's advice names its arguments; the artist sees the UI's settings.
+_CORE_SETTINGS = (
+    ("raise memory_limit", "raise Memory Limit in the add-on preferences (Edit > Preferences > Add-ons > "
+                           "Complex Deform)"),
+    ("use exact=True", "turn on Exact Pins"),
+    ("use fewer mesh vertices", "lower the Vertex Count (fewer mesh vertices)"),
+    ("raise resolution", "simplify the cage"),
+)
+
+
 def artist_message(problem: Exception) -> str:
     text = str(problem).strip() or type(problem).__name__
     for core_name, scene_name in _CORE_NAMES:
         if text.lower().startswith(core_name):
             text = scene_name + text[len(core_name):]
             break
+    for core_words, ui_words in _CORE_SETTINGS:
+        text = text.replace(core_words, ui_words)
     return text[0].upper() + text[1:]
 
 

@@ -26,6 +26,7 @@ class Entry:
     deformers: dict = field(default_factory=dict)  # settings key -> core Deformer
     signature: object = None  # inputs of the last write, to skip redundant frames
     status: str = ""
+    written: object = None  # (m, 3) float32 positions of the last write; None: take the mesh as it is
     to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
 
 
@@ -75,6 +76,7 @@ def forget_signatures() -> None:
     """Force the next update to recompute and rewrite every object (after undo)."""
     for item in _entries.values():
         item.signature = None
+        item.written = None  # undo restored other positions: they are the deformer's own
 
 
 def reset() -> None:
