@@ -1,0 +1,107 @@
+"""Issue 8 item 7: faults that came from outside the deformer are refused or reported, never hidden."""
+
+import bpy
+import numpy as np
+import pytest
+
+import blender_scene as bs
+
+PACKAGE = "bl_ext.user_default.complex_deform"
+
+
+def _bound(scene, method="CAUCHY_GREEN"):
+    plane = bs.grid()
+    cage = bs.bezier_circle(radius=2.2)
+    assert bs.bind(plane, cage=cage, method=method) == {"FINISHED"}
+    scene.frame_set(1)
+    return plane, cage
+
+
+def _bind_error(plane, **settings) -> str:
+    with pytest.raises(RuntimeError) as error:  # bpy.ops turns an ERROR report into RuntimeError
+        bs.bind(plane, **settings)
+    return str(error.value)
+
+
+def test_a_plane_linked_from_a_library_is_refused_at_bind(scene, tmp_path):
+    plane = bs.grid(name="LinkedPlane")
+    cage = bs.bezier_circle(name="LinkedCage", radius=2.2)
+    plane.complex_deform.cage = cage
+    library = tmp_path / "library.blend"
+    bpy.data.libraries.write(str(library), {plane, cage})
+    bpy.data.objects.remove(plane)
+    bpy.data.objects.remove(cage)
+    with bpy.data.libraries.load(str(library), link=True) as (source, target):
+        target.objects = ["LinkedPlane", "LinkedCage"]
+    for obj in target.objects:
+        scene.collection.objects.link(obj)
+    linked = bpy.data.objects["LinkedPlane"]
+    assert linked.library is not None
+    message = _bind_error(linked)
+    assert "linked from library" in message and "make it local" in message.lower(), message
+    assert not linked.complex_deform.is_bound
+
+
+def test_a_change_from_outside_the_deformer_pauses_the_plane_and_is_kept(scene):
+    plane, cage = _bound(scene)
+    point = cage.data.splines[0].bezier_points[0]
+    point.co.x -= 0.4
+    scene.frame_set(2)
+    assert plane.complex_deform.last_error == ""
+    # A script (or an applied Displace) writes the positions.
+    displaced = bs.data_positions(plane).copy()
+    displaced[:, 2] += 0.25
+    plane.data.attributes["position"].data.foreach_set("vector", displaced.ravel())
+    plane.data.update_tag()
+    point.co.x += 0.2
+    scene.frame_set(3)
+    status = plane.complex_deform.last_error
+    assert "changed outside" in status and "Unbind" in status and "Rebind" in status, status
+    assert np.array_equal(bs.data_positions(plane), displaced)
+
+
+def test_unbind_succeeds_on_damaged_rest_data(scene):
+    plane, _cage = _bound(scene)
+    del plane.complex_deform["cd_xyz"]
+    bs.activate(plane)
+    assert bpy.ops.complex_deform.unbind() == {"FINISHED"}
+    assert not plane.complex_deform.is_bound
+
+
+def test_the_memory_message_names_the_preference(scene):
+    plane = bs.grid()
+    cage = bs.bezier_circle(radius=2.2)
+    preferences = bpy.context.preferences.addons[PACKAGE].preferences
+    preferences.memory_limit = 16
+    try:
+        message = _bind_error(plane, cage=cage, method="MEAN_VALUE")
+    finally:
+        preferences.memory_limit = 1024
+    assert "Memory Limit in the add-on preferences" in message, message
+    assert "memory_limit" not in message, message
+
+
+def test_a_cage_seen_edge_on_says_zero_area(scene):
+    plane = bs.grid()
+    curve = bpy.data.curves.new("EdgeOn", "CURVE")
+    curve.dimensions = "3D"
+    spline = curve.splines.new("POLY")
+    corners = [(-2, 0, -2), (2, 0, -2), (2, 0, 2), (-2, 0, 2)]
+    spline.points.add(len(corners) - 1)
+    for point, (x, y, z) in zip(spline.points, corners):
+        point.co = (x, y, z, 1.0)
+    spline.use_cyclic_u = True
+    cage = bpy.data.objects.new("EdgeOn", curve)
+    scene.collection.objects.link(cage)
+    message = _bind_error(plane, cage=cage)
+    assert "zero area" in message, message
+
+
+def test_a_cage_scaled_to_zero_is_reported_not_collapsing_the_plane(scene):
+    plane, cage = _bound(scene)
+    before = bs.data_positions(plane).copy()
+    cage.scale = (0.0, 0.0, 0.0)
+    scene.frame_set(2)
+    status = plane.complex_deform.last_error
+    assert "scaled to zero" in status, status
+    assert np.array_equal(bs.data_positions(plane), before)
