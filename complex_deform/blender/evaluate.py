@@ -431,7 +431,7 @@ _CORE_SETTINGS = (
                            "Complex Deform)"),
     ("use exact=True", "turn on Exact Pins"),
     ("use fewer mesh vertices", "lower the Vertex Count (fewer mesh vertices)"),
-    ("raise resolution", "simplify the cage"),
+    ("raise resolution or simplify the cage", "simplify the cage (fewer, longer edges)"),
 )
 
 

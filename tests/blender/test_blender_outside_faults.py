@@ -105,3 +105,11 @@ def test_a_cage_scaled_to_zero_is_reported_not_collapsing_the_plane(scene):
     status = plane.complex_deform.last_error
     assert "scaled to zero" in status, status
     assert np.array_equal(bs.data_positions(plane), before)
+
+
+def test_the_soft_constraint_message_names_exact_pins(scene):
+    plane = bs.grid()
+    cage = bs.bezier_circle(radius=2.2)
+    collection, _ = bs.empties([(-0.8, -0.8, 0), (0.8, -0.8, 0), (0.0, 0.9, 0)])
+    message = _bind_error(plane, cage=cage, controls=collection, method="P2P", smoothness=0.0, exact_pins=False)
+    assert "Exact Pins" in message and "exact=True" not in message, message
