@@ -113,3 +113,23 @@ def test_the_soft_constraint_message_names_exact_pins(scene):
     collection, _ = bs.empties([(-0.8, -0.8, 0), (0.8, -0.8, 0), (0.0, 0.9, 0)])
     message = _bind_error(plane, cage=cage, controls=collection, method="P2P", smoothness=0.0, exact_pins=False)
     assert "Exact Pins" in message and "exact=True" not in message, message
+
+
+def test_a_bound_plane_linked_from_a_library_is_never_reported_restored(scene, tmp_path, capfd):
+    plane, cage = _bound(scene)
+    plane.name, cage.name = "BoundPlane", "BoundCage"
+    library = tmp_path / "bound.blend"
+    bpy.data.libraries.write(str(library), {plane, cage})
+    bpy.data.objects.remove(plane)
+    bpy.data.objects.remove(cage)
+    with bpy.data.libraries.load(str(library), link=True) as (_source, target):
+        target.objects = ["BoundPlane", "BoundCage"]
+    for obj in target.objects:
+        scene.collection.objects.link(obj)
+    linked = bpy.data.objects["BoundPlane"]
+    assert linked.complex_deform.is_bound
+    bs.activate(linked)
+    assert bpy.ops.complex_deform.unbind() == {"FINISHED"}  # must not raise
+    captured = capfd.readouterr()
+    assert "rest shape restored" not in captured.out + captured.err
+    assert "not restored" in captured.out + captured.err
