@@ -375,8 +375,8 @@ def _update(obj, depsgraph) -> bool:
     item, data = _rest_for(obj, settings)
     mesh = obj.data
     if obj.mode == "EDIT":
-        raise Fault(f"paused while '{obj.name}' is in Edit Mode; vertex edits made now are not kept "
-                    "(the rest shape was stored at bind): to reshape the mesh, Unbind, edit, then Bind")
+        raise Fault(f"paused while '{obj.name}' is in Edit Mode; the rest shape was stored at bind, so vertex "
+                    "edits made now keep the plane paused afterwards: to reshape the mesh, Unbind, edit, then Bind")
     linked = linked_problem(obj)
     if linked:
         raise Fault(linked)

@@ -133,3 +133,21 @@ def test_a_bound_plane_linked_from_a_library_is_never_reported_restored(scene, t
     captured = capfd.readouterr()
     assert "rest shape restored" not in captured.out + captured.err
     assert "not restored" in captured.out + captured.err
+
+
+def test_an_edit_mode_edit_pauses_the_plane_and_is_kept(scene):
+    import bmesh
+
+    plane, cage = _bound(scene)
+    bs.activate(plane)
+    bpy.ops.object.mode_set(mode="EDIT")
+    edit = bmesh.from_edit_mesh(plane.data)
+    edit.verts.ensure_lookup_table()
+    edit.verts[0].co.z += 0.3
+    bmesh.update_edit_mesh(plane.data)
+    bpy.ops.object.mode_set(mode="OBJECT")
+    edited = bs.data_positions(plane).copy()
+    cage.data.splines[0].bezier_points[0].co.x -= 0.4
+    scene.frame_set(2)
+    assert "changed outside" in plane.complex_deform.last_error
+    assert np.array_equal(bs.data_positions(plane), edited)
