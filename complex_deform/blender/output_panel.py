@@ -3,7 +3,7 @@
 import bpy
 
 from .bake import CACHE_MODIFIER, FORMAT_ITEMS
-from .panels import MeshObjectPanel
+from .panels import MeshObjectPanel, sidebar_twin
 
 
 class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
@@ -16,6 +16,9 @@ class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
         obj = context.object
         settings = obj.complex_deform
         layout.prop(settings, "show_distortion")
+        if settings.show_distortion:
+            draw_distortion_legend(layout.column(align=True), settings.distortion_range)
+            layout.prop(settings, "distortion_range")
 
         col = layout.column(align=True)
         col.enabled = settings.is_bound
@@ -31,7 +34,16 @@ class OBJECT_PT_complex_deform_output(MeshObjectPanel, bpy.types.Panel):
         layout.operator("complex_deform.export_image", icon="IMAGE_DATA")
 
 
-classes = (OBJECT_PT_complex_deform_output,)
+def draw_distortion_legend(col, range_: float) -> None:
+    """What the overlay's colours mean (Viewport Shading > Color > Attribute shows them)."""
+    top = 1.0 + range_
+    col.label(text=f"Blue: shrinks to 1/{top:.2f} or less", icon="TRIA_DOWN")
+    col.label(text="White: keeps its size", icon="RADIOBUT_OFF")
+    col.label(text=f"Red: grows to {top:.2f}x or more", icon="TRIA_UP")
+    col.label(text="Green: folded (flipped or collapsed)", icon="ERROR")
+
+
+classes = (OBJECT_PT_complex_deform_output, sidebar_twin(OBJECT_PT_complex_deform_output))
 
 
 register, unregister = bpy.utils.register_classes_factory(classes)

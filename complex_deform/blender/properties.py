@@ -9,8 +9,9 @@ scene (a write from a depsgraph handler would trigger another update).
 import importlib.util
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
+from ..core import distortion
 from ..core.p2p import DEFAULT_SMOOTHNESS
 from . import overlay, rest, runtime
 
@@ -47,6 +48,12 @@ def _matrix_size(self):
     return runtime.matrix_description(self.id_data.name, rest.counts(self))
 
 
+class ComplexDeformControl(bpy.types.PropertyGroup):
+    """One control empty as it was bound: a pointer, so renaming the empty changes nothing."""
+
+    object: PointerProperty(name="Empty", type=bpy.types.Object)
+
+
 class ComplexDeformSettings(bpy.types.PropertyGroup):
     cage: PointerProperty(
         name="Cage", type=bpy.types.Object, poll=_is_curve,
@@ -81,6 +88,17 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         description="Write the map's local scale as the color attribute 'complex_deform_distortion' "
         "(blue shrinks, white keeps, red grows; green marks folds) on every update",
     )
+    distortion_range: FloatProperty(
+        name="Range", default=distortion.DEFAULT_RANGE, min=0.01, soft_max=3.0,
+        update=overlay.toggled,
+        description="Show Distortion: the scale change at which the colour is fully red (1 + Range) or "
+        "fully blue (1 / (1 + Range)); 0.3 shows 30 % changes, 3 shows up to 4x",
+    )
+
+    bound_controls: CollectionProperty(
+        type=ComplexDeformControl, options={"HIDDEN"},
+        description="The control empties in the order they were bound (kept by Bind, read every frame)",
+    )
 
     # Read-only status.
     is_bound: BoolProperty(name="Bound", get=lambda self: rest.is_bound(self))
@@ -92,7 +110,7 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
     last_error: StringProperty(name="Last Error", get=lambda self: runtime.status(self.id_data.name))
 
 
-classes = (ComplexDeformSettings,)
+classes = (ComplexDeformControl, ComplexDeformSettings)
 
 
 def register():
