@@ -85,6 +85,13 @@ MAX_SPLIT_ROUNDS = 40
 # memory grow faster than the nodes (65,000 nodes: 9 s, 650 MB; 17,000:
 # 1.4 s, 190 MB), so this keeps a bind within a few seconds on any cage.
 MAX_NODES = 30_000
+# The most nodes x cage vertices: the solves cost one pair of triangular
+# solves per cage vertex (22,000 nodes x 240 vertices: 3.4 s on a busy machine).
+MAX_NODE_COLUMNS = 4_000_000
+# With the default resolution, a mesh over the budget is retried this many
+# times at a coarser resolution (scaled to fit, down to COARSEST) before it is refused.
+COARSER_TRIES = 3
+COARSEST = 8
 # Peak bytes per mesh node (mesh, P2 elements, factorisation), measured with
 # some margin; the memory limit of a bind is checked against it.
 BYTES_PER_NODE = 12_000
@@ -103,14 +110,16 @@ def harmonic(cage, z, resolution: int | None = None, memory_limit: int | None = 
     ``ValueError`` for points outside the cage: harmonic coordinates are
     only defined inside.  The mesh is refused (an ``InputError``, before it
     is triangulated or solved) when it would need more than ``MAX_NODES``
-    nodes or more than ``memory_limit`` bytes of work.
+    nodes (fewer for cages with many vertices, see ``MAX_NODE_COLUMNS``) or
+    more than ``memory_limit`` bytes of work; with the default resolution a
+    coarser one that fits is tried first.
     """
     cage = make_cage(cage)
     z = as_points(z, "points")
-    resolution = default_resolution(cage) if resolution is None else _check_resolution(resolution)
+    chosen = resolution is None
+    resolution = default_resolution(cage) if chosen else _check_resolution(resolution)
     check_inside(cage, z, "points")
-    budget = _NodeBudget(resolution, memory_limit)
-    elements = _QuadraticElements(_Mesh.build(cage, resolution, budget))
+    elements = _QuadraticElements(_fitting_mesh(cage, resolution, memory_limit, coarsen=chosen))
     interpolate = elements.interpolation(z)
     # Written straight into the caller's column order: no (m, n) copy at the end.
     caller_column = cage.from_caller(np.arange(cage.n))
@@ -118,6 +127,21 @@ def harmonic(cage, z, resolution: int | None = None, memory_limit: int | None = 
     for columns, nodal in elements.solve_blocks():
         out[:, caller_column[columns]] = interpolate @ nodal
     return out
+
+
+def _fitting_mesh(cage: Cage, resolution: int, memory_limit, coarsen: bool) -> "_Mesh":
+    """The mesh at ``resolution``, or (``coarsen``) at the finest coarser one within the budget."""
+    for attempt in range(COARSER_TRIES + 1):
+        budget = _NodeBudget(cage.n, resolution, memory_limit)
+        try:
+            return _Mesh.build(cage, resolution, budget)
+        except _OverBudget as over:
+            # Nodes grow about like resolution**2: scale it to fit, with a margin.
+            smaller = int(resolution * 0.9 * np.sqrt(budget.limit / over.nodes))
+            if not coarsen or attempt == COARSER_TRIES or smaller >= resolution or smaller < COARSEST:
+                raise InputError(over.message) from None
+            resolution = smaller
+    raise AssertionError("unreachable")
 
 
 def default_resolution(cage) -> int:
@@ -139,31 +163,42 @@ def _check_resolution(resolution) -> int:
     return int(resolution)
 
 
-class _NodeBudget:
-    """How many mesh nodes a bind may build: ``MAX_NODES``, fewer under a memory limit."""
+class _OverBudget(InputError):
+    """A mesh over its node budget (``harmonic`` turns it into an ``InputError``)."""
 
-    def __init__(self, resolution: int, memory_limit: int | None):
+    def __init__(self, nodes: int, message: str):
+        super().__init__(message)
+        self.nodes, self.message = nodes, message
+
+
+class _NodeBudget:
+    """How many mesh nodes a bind may build: ``MAX_NODES``, fewer for many cage
+    vertices (``MAX_NODE_COLUMNS``) or under a memory limit."""
+
+    def __init__(self, n: int, resolution: int, memory_limit: int | None):
         self.resolution = resolution
-        self.limit = MAX_NODES
+        self.work_limit = min(MAX_NODES, MAX_NODE_COLUMNS // max(n, 1))
+        self.limit = self.work_limit
         self.memory_limit = memory_limit
         if memory_limit is not None:
-            self.limit = min(MAX_NODES, max(int(memory_limit) // BYTES_PER_NODE, 0))
+            self.limit = min(self.limit, max(int(memory_limit) // BYTES_PER_NODE, 0))
 
     def check(self, nodes: int) -> None:
         """Refuse a mesh of ``nodes`` nodes before any work on it."""
         if nodes <= self.limit:
             return
-        if self.limit < MAX_NODES:
-            raise InputError(
+        if self.limit < self.work_limit:
+            raise _OverBudget(nodes, 
                 f"harmonic: the mesh needs more than {nodes} nodes, about {nodes * BYTES_PER_NODE / 2**20:.0f} "
                 f"MiB, over the memory limit of {self.memory_limit / 2**20:.0f} MiB; raise memory_limit, "
                 "use fewer mesh vertices, or pick Mean Value (the closest baseline)"
             )
-        raise InputError(
-            f"harmonic: the cage needs a mesh of more than {nodes} nodes (the most is {MAX_NODES}) at "
-            f"resolution {self.resolution}: it has parts far thinner than it is long, or many short edges; "
-            "widen its thin parts, use fewer cage points, or pick Mean Value (the closest baseline)"
-        )
+        raise _OverBudget(nodes, (
+            f"harmonic: the cage needs a mesh of more than {nodes} nodes (the most is {self.limit} for "
+            f"a cage of this many points) at resolution {self.resolution}: it has parts far thinner than it "
+            "is long, or many short edges; widen its thin parts, use fewer cage points, or pick Mean Value "
+            "(the closest baseline)"
+        ))
 
 
 
@@ -314,7 +349,7 @@ class _Mesh:
     def build(cls, cage: Cage, resolution: int, budget: "_NodeBudget | None" = None) -> "_Mesh":
         from scipy.spatial import Delaunay
 
-        budget = budget or _NodeBudget(resolution, None)
+        budget = budget or _NodeBudget(cage.n, resolution, None)
         size = _SizeField(cage, resolution)
         boundary = _Boundary.resampled(cage, size, budget)
         interior = _interior_nodes(cage, size)
@@ -336,6 +371,7 @@ class _Mesh:
                 f"(resolution {resolution}): raise resolution or simplify the cage"
             )
         inside = _triangles_inside(cage, nodes, triangulation, sides)
+        _set_barycentric_transforms(triangulation)
         return cls(cage, boundary, nodes, triangulation, inside, sides)
 
     def locate(self, z: np.ndarray):
@@ -549,6 +585,30 @@ def _triangles_inside(cage: Cage, nodes: np.ndarray, triangulation, sides: np.nd
     region_inside = np.zeros(region.max() + 1, bool)
     region_inside[region[first]] = winding_numbers(cage.vertices, corners[first].mean(axis=1)) != 0
     return region_inside[region] & (area > 1e-12 * cage.scale**2)
+
+
+def _set_barycentric_transforms(triangulation) -> None:
+    """Give ``find_simplex`` its per-triangle transforms, computed in one vectorised pass.
+
+    SciPy computes them one small LAPACK call per triangle; with a
+    multithreaded BLAS on a busy machine that took 2 s instead of 0.07 s
+    for 43,000 triangles, and dominated a bind.  The layout is SciPy's
+    documented ``Delaunay.transform``: ``T^-1`` with ``T = [r_0 - r_2,
+    r_1 - r_2]`` as columns, then ``r_2``; NaN for (nearly) flat triangles.
+    """
+    if getattr(triangulation, "_transform", "absent") is not None:
+        return  # another SciPy layout, or already computed: leave it to SciPy
+    corners = triangulation.points[triangulation.simplices]
+    last = corners[:, 2]
+    t = np.stack([corners[:, 0] - last, corners[:, 1] - last], axis=2)  # (T, 2, 2), columns r_j - r_2
+    det = t[:, 0, 0] * t[:, 1, 1] - t[:, 0, 1] * t[:, 1, 0]
+    inverse = np.stack([np.stack([t[:, 1, 1], -t[:, 0, 1]], 1), np.stack([-t[:, 1, 0], t[:, 0, 0]], 1)], 1)
+    norm = np.abs(t).sum(axis=1).max(axis=1)  # the 1-norm; the adjugate has the same
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inverse /= det[:, None, None]
+        flat = ~(np.abs(det) > np.finfo(float).eps * norm * norm)
+    inverse[flat] = np.nan
+    triangulation._transform = np.ascontiguousarray(np.concatenate([inverse, last[:, None, :]], axis=1))
 
 
 def _barycentric(corners: np.ndarray, z: np.ndarray) -> np.ndarray:

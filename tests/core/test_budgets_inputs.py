@@ -87,23 +87,22 @@ def test_mls_memory_covers_the_coincidence_check_and_temporaries():
 
 
 def test_harmonic_refuses_a_mesh_over_the_node_budget_before_triangulating(monkeypatch):
-    pytest.importorskip("scipy")
-    calls = []
-    real_check = harmonic_module._NodeBudget.check
+    spatial = pytest.importorskip("scipy.spatial")
+    triangulated = []
+    real_delaunay = spatial.Delaunay
 
-    def counting(self, nodes):
-        calls.append(nodes)
-        real_check(self, nodes)
+    def recording(points, *args, **kwargs):
+        triangulated.append(len(points))
+        return real_delaunay(points, *args, **kwargs)
 
-    monkeypatch.setattr(harmonic_module._NodeBudget, "check", counting)
+    monkeypatch.setattr(spatial, "Delaunay", recording)
     # A star squashed to aspect 1e-5: conforming would need ever more boundary nodes.
     angles = np.linspace(0, 2 * np.pi, 30, endpoint=False)
     radii = np.where(np.arange(30) % 2, 1.0, 0.5)
     cage = radii * np.cos(angles) + 1j * 1e-5 * radii * np.sin(angles)
     with pytest.raises(InputError, match="thinner than it is long"):
         bind("harmonic", cage, [0.1])
-    assert max(calls) > harmonic_module.MAX_NODES
-    assert sorted(calls[:-1]) == calls[:-1] and all(n <= harmonic_module.MAX_NODES for n in calls[:-1])
+    assert triangulated and max(triangulated) <= harmonic_module.MAX_NODES
 
 
 def test_harmonic_respects_a_small_memory_limit():
@@ -113,3 +112,14 @@ def test_harmonic_respects_a_small_memory_limit():
     # About 17,000 nodes at resolution 50; 100 MiB leaves room for about 8,700.
     with pytest.raises(InputError, match="over the memory limit"):
         bind("harmonic", star, [0.0], memory_limit=100 * 2**20, resolution=50)
+
+
+def test_harmonic_barycentric_transforms_match_scipy():
+    spatial = pytest.importorskip("scipy.spatial")
+    points = np.random.default_rng(3).uniform(0, 1, (500, 2))
+    ours = spatial.Delaunay(points)
+    harmonic_module._set_barycentric_transforms(ours)
+    reference = spatial.Delaunay(points).transform
+    assert np.allclose(ours.transform, reference, rtol=1e-10, atol=1e-10 * np.abs(reference).max())
+    queries = np.random.default_rng(4).uniform(-0.1, 1.1, (2000, 2))
+    assert np.array_equal(ours.find_simplex(queries), spatial.Delaunay(points).find_simplex(queries))
