@@ -86,8 +86,8 @@ MAX_SPLIT_ROUNDS = 40
 # 1.4 s, 190 MB), so this keeps a bind within a few seconds on any cage.
 MAX_NODES = 30_000
 # The most nodes x cage vertices: the solves cost one pair of triangular
-# solves per cage vertex (22,000 nodes x 240 vertices: 3.4 s on a busy machine).
-MAX_NODE_COLUMNS = 4_000_000
+# solves per cage vertex (13,000 nodes x 300 vertices: 2.6 s of solves on a busy machine).
+MAX_NODE_COLUMNS = 3_000_000
 # With the default resolution, a mesh over the budget is retried this many
 # times at a coarser resolution (scaled to fit, down to COARSEST) before it is refused.
 COARSER_TRIES = 3
