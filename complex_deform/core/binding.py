@@ -70,7 +70,7 @@ class Deformer:
     def _check_targets(self, targets, count, name):
         values = _bounded(as_points(targets, name), name)
         if values.size != count:
-            raise ValueError(
+            raise InputError(
                 f"{name}: expected {count} value(s), one per "
                 f"{'cage vertex' if self.method in CAGE_METHODS else 'control point'}"
                 f", got {values.size}"
@@ -87,7 +87,7 @@ class Deformer:
                 [values, self._check_targets(derivatives, self.n_derivatives, "derivatives")]
             )
         elif derivatives is not None:
-            raise ValueError(
+            raise InputError(
                 "derivatives: this deformer was bound without derivative_targets; "
                 "rebind with derivative_targets to constrain rotation and scale"
             )
@@ -124,7 +124,7 @@ class CallableDeformer(Deformer):
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
         if derivatives is not None:
-            raise ValueError("derivatives: rigid MLS takes no derivative targets")
+            raise InputError("derivatives: rigid MLS takes no derivative targets")
         values = self._check_targets(targets, self.n_targets, "targets")
         return self.engine.deform(values)
 
@@ -162,9 +162,12 @@ def _check_flag(value, name: str) -> bool:
 
 
 def _storage_dtypes(dtype):
-    complex_dtype = np.dtype(dtype)
+    try:
+        complex_dtype = np.dtype(dtype)
+    except TypeError:
+        raise InputError(f"dtype must be complex64 or complex128, got {dtype!r}") from None
     if complex_dtype not in (np.complex64, np.complex128):
-        raise ValueError(f"dtype must be complex64 or complex128, got {complex_dtype}")
+        raise InputError(f"dtype must be complex64 or complex128, got {complex_dtype}")
     real_dtype = np.float32 if complex_dtype == np.complex64 else np.float64
     return complex_dtype, np.dtype(real_dtype)
 
@@ -244,10 +247,10 @@ def bind(
         if cage is not None:
             check_inside(cage, controls, "control_points")
     elif control_points is not None:
-        raise ValueError(f"control_points: the {method} method is driven by the cage alone")
+        raise InputError(f"control_points: the {method} method is driven by the cage alone")
 
     if derivative and method not in DERIVATIVE_METHODS:
-        raise ValueError(
+        raise InputError(
             f"derivative: only {', '.join(DERIVATIVE_METHODS)} are holomorphic maps "
             f"with derivative coordinates, not {method}"
         )
@@ -271,7 +274,7 @@ def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
 def _no_params(method: str, params: dict, allowed=()):
     unknown = set(params) - set(allowed)
     if unknown:
-        raise ValueError(
+        raise InputError(
             f"{method}: unknown parameter(s) {', '.join(sorted(unknown))}; "
             f"it accepts {', '.join(allowed) or 'none'}"
         )

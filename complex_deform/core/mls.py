@@ -105,7 +105,7 @@ class RigidMLS:
     def __init__(self, control_points, z, alpha: float = 1.0, dtype=np.complex64):
         dtype = np.dtype(dtype)
         if dtype not in (np.complex64, np.complex128):
-            raise ValueError(f"dtype must be complex64 or complex128, got {dtype}")
+            raise InputError(f"dtype must be complex64 or complex128, got {dtype}")
         real_dtype = np.float32 if dtype == np.complex64 else np.float64
         z = as_points(z, "points")
         self.control_points, _ = _check_controls(control_points, z)
@@ -129,7 +129,7 @@ class RigidMLS:
         """Deformed points ``(m,)`` for one target position per control point."""
         q = as_points(targets, "targets")
         if q.size != self.control_points.size:
-            raise ValueError(
+            raise InputError(
                 f"targets: expected {self.control_points.size} value(s), one per "
                 f"control point, got {q.size}"
             )

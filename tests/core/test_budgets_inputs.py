@@ -123,3 +123,15 @@ def test_harmonic_barycentric_transforms_match_scipy():
     assert np.allclose(ours.transform, reference, rtol=1e-10, atol=1e-10 * np.abs(reference).max())
     queries = np.random.default_rng(4).uniform(-0.1, 1.1, (2000, 2))
     assert np.array_equal(ours.find_simplex(queries), spatial.Delaunay(points).find_simplex(queries))
+
+
+@pytest.mark.parametrize("call", [
+    lambda: bind("cauchy_green", [0, 1, 1j], [0.2 + 0.2j], dtype="not a dtype"),
+    lambda: bind("cauchy_green", [0, 1, 1j], [0.2 + 0.2j], allow_outside="yes"),
+    lambda: bind("cauchy_green", [0, 1, 1j], [0.2 + 0.2j], smoothness=1.0),
+    lambda: bind("mls_similarity", None, [0.2], [0.0, 1.0], alpha=True),
+    lambda: bind("mls_similarity", None, [0.2], [0.0, 1.0], alpha=MAX_ALPHA * 2),
+])
+def test_bad_arguments_are_input_errors_not_type_errors(call):
+    with pytest.raises(InputError):
+        call()
