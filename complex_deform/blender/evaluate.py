@@ -7,38 +7,25 @@ cache, in the binding's frame (see ``scene_io``).
 
 from __future__ import annotations
 
-import importlib.util
 import time
 
 import numpy as np
 
 from .. import core
+from ..core import depth, methods
 from . import overlay, preferences, rest, runtime, scene_io
-from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
+from ..core.methods import CAGE, CONTROLS
+from .properties import method_spec
 from .scene_io import Fault
-
-# Methods whose cage is only used to check that the controls are inside it.
-CAGE_OPTIONAL = CONTROL_METHODS - CAGE_METHODS
-
-
-def scipy_available() -> bool:
-    return importlib.util.find_spec("scipy") is not None
-
-
-def _label(method: str) -> str:
-    return next(label for key, label, _ in METHOD_ITEMS if key == method)
-
-
-def core_method(method: str) -> str:
-    return method.lower()
 
 
 def settings_key(settings) -> tuple:
-    """The settings a deformer depends on (other than the rest data)."""
-    method = settings.method
-    if method != "P2P":
-        return (method,)
-    return (method, float(settings.smoothness), bool(settings.exact_pins), bool(settings.use_control_rotation))
+    """The settings a deformer depends on (other than the rest data): the method, its parameters'
+    values and, where the method takes it, Use Empty Rotation."""
+    spec = method_spec(settings)
+    values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
+    rotation = (bool(settings.use_control_rotation),) if spec.takes_control_rotation else ()
+    return (settings.method, *values, *rotation)
 
 
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
@@ -46,28 +33,25 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
 
     ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
     """
-    method = key[0]
+    spec = methods.by_blender_id(key[0])
     xy = scene_io.to_plane(data.xyz)
-    if method == "HARMONIC" and not scipy_available():
-        raise ValueError("the Harmonic method needs SciPy, which this Blender does not include; "
-                         "pick Mean Value (the closest baseline) or a conformal method")
-    if method in CONTROL_METHODS and data.controls.size == 0:
-        raise ValueError(f"the {_label(method)} method needs control empties: "
+    if not spec.available:
+        raise ValueError(f"the {spec.label} method needs {spec.requires}, which this Blender does not include; "
+                         "pick another Method")
+    if spec.driven_by == CONTROLS and data.controls.size == 0:
+        raise ValueError(f"the {spec.label} method needs control empties: "
                          "put empties in the Controls collection and rebind")
-    if method in CAGE_METHODS and data.cage.size == 0:
-        raise ValueError(f"the {_label(method)} method needs a cage curve: set Cage and rebind")
+    if spec.needs_cage and data.cage.size == 0:
+        raise ValueError(f"the {spec.label} method needs a cage curve: set Cage and rebind")
     budget = preferences.memory_limit_bytes()
-    if method in CAGE_METHODS - CONTROL_METHODS:
-        return core.bind(core_method(method), data.cage, xy, derivative=derivative, memory_limit=budget)
+    if spec.driven_by == CAGE:
+        return core.bind(spec.key, data.cage, xy, derivative=derivative, memory_limit=budget)
+    values = key[1:1 + len(spec.parameters)]
+    params = {parameter.name: value for parameter, value in zip(spec.parameters, values)}
+    if spec.takes_control_rotation and key[-1]:
+        params["derivative_targets"] = list(range(data.controls.size))
     cage = data.cage if data.cage.size else None
-    params = {}
-    if method == "P2P":
-        _, smoothness, exact, use_rotation = key
-        params = {"smoothness": smoothness, "exact": exact}
-        if use_rotation:
-            params["derivative_targets"] = list(range(data.controls.size))
-    return core.bind(core_method(method), cage, xy, data.controls, derivative=derivative,
-                     memory_limit=budget, **params)
+    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, memory_limit=budget, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -90,17 +74,17 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     if shared:
         raise Fault(shared)
     settings = obj.complex_deform
-    method = settings.method
+    spec = method_spec(settings)
     cage = settings.cage
-    if method in CAGE_METHODS or cage is not None:
+    if spec.needs_cage or cage is not None:
         problem = scene_io.cage_problem(cage)
         if problem:
             raise Fault(problem)
     empties = scene_io.control_empties(settings.controls)
-    if method in CONTROL_METHODS and not empties:
+    if spec.driven_by == CONTROLS and not empties:
         where = "no Controls collection is set" if settings.controls is None else \
             f"the collection '{settings.controls.name}' holds no empties"
-        raise Fault(f"{where}: the {_label(method)} method is driven by empties; "
+        raise Fault(f"{where}: the {spec.label} method is driven by empties; "
                     "add empties inside the cage to a collection and pick it in Controls")
 
     mesh = obj.data
@@ -246,9 +230,9 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
     """
-    method = live.method
+    spec = method_spec(live)
     derivatives = None
-    if method in CAGE_METHODS - CONTROL_METHODS:
+    if spec.driven_by == CAGE:
         cage = settings.cage
         if cage is None:
             raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
@@ -264,7 +248,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
     empties = _bound_empties(settings, data)
     locations, matrices = scene_io.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
-    if method == "P2P" and live.use_control_rotation:
+    if spec.takes_control_rotation and live.use_control_rotation:
         derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
     return targets, derivatives
 
@@ -353,8 +337,49 @@ def _inputs(obj, settings, live, item, depsgraph):
     targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame))
     evaluated = obj.evaluated_get(depsgraph)
     to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ frame
-    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes())
-    return key, targets, derivatives, to_local, signature
+    depths = _control_depths(settings, item.rest)
+    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
+                 None if depths is None else depths.tobytes())
+    return key, targets, derivatives, to_local, depths, signature
+
+
+def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
+    """The bound control empties' Depth values now; None while every one is 0 (no offset at all)."""
+    if not data.controls.size:
+        return None
+    import bpy
+
+    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
+    depths = np.array([0.0 if e is None else e.complex_deform.depth for e in empties])
+    return depths if depths.any() else None
+
+
+def _depth_offsets(mesh, item, depths: np.ndarray) -> np.ndarray:
+    """Offsets along the plane's normal that put parts with a higher Depth in front (core.depth).
+
+    A plane with controls on it takes its depth from those only (a character cut into planes).
+    """
+    data = item.rest
+    if item.depth_weights is None:
+        rest_xy = data.xyz[:, 0] + 1j * data.xyz[:, 1]
+        triangles, _areas = overlay.triangles_of(mesh, item.bind_id, rest_xy)
+        on_this_plane = depth.on_mesh(rest_xy, triangles, data.controls)
+        item.depth_weights = depth.influence(data.cage if data.cage.size else None, rest_xy, data.controls,
+                                             active=on_this_plane)
+    # One size for every plane that shares the cage (or the controls): their depths stack alike.
+    outline = data.cage if data.cage.size else data.controls
+    size = max(np.ptp(outline.real), np.ptp(outline.imag), 1e-12)
+    return depth.normal_offsets(item.depth_weights, depths, size).astype(np.float32)
+
+
+def refresh_users_of(empty, context) -> None:
+    """Re-deform the bound planes that ``empty`` is a control of (its Depth changed)."""
+    import bpy
+
+    for obj in bpy.data.objects:
+        if obj.type == "MESH" and rest.is_bound(obj.complex_deform) and \
+                any(ref.object == empty for ref in obj.complex_deform.bound_controls):
+            refresh(obj, context)
 
 
 def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
@@ -418,13 +443,15 @@ def _update(obj, depsgraph) -> bool:
         overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
-    key, targets, derivatives, to_local, signature = _inputs(obj, settings, live, item, depsgraph)
+    key, targets, derivatives, to_local, depths, signature = _inputs(obj, settings, live, item, depsgraph)
     if signature == item.signature:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
     moved = deformer.deform(targets, derivatives)
     positions = _mesh_local(item, to_local, moved)
+    if depths is not None:
+        positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
     item.written = scene_io.mesh_positions(mesh)
     overlay.refresh(obj, item, key, targets, derivatives, moved)

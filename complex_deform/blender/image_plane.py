@@ -1,8 +1,9 @@
 """An image as a deformable plane: its alpha, a triangulated mesh with UVs, a material.
 
-The outline mathematics is ``core.outline``; here the image is read, the
-constrained Delaunay triangulation is Blender's own
-(``mathutils.geometry.delaunay_2d_cdt``), and the mesh and material are made.
+The outline mathematics is ``core.outline``, what to cover and the triangle
+clean-up ``core.mesh_quality``; here the image is read, the constrained
+Delaunay triangulation is Blender's own (``mathutils.geometry.delaunay_2d_cdt``),
+and the mesh and material are made.
 The plane lies in its object's local XY plane, centred on the origin, with
 the image's aspect ratio; a vertex at ``(x, y)`` shows the image at
 ``u = x / width + 1/2``, ``v = y / height + 1/2``.
@@ -17,7 +18,7 @@ import numpy as np
 from mathutils import Vector
 from mathutils.geometry import delaunay_2d_cdt
 
-from ..core import outline
+from ..core import mesh_quality, outline
 from ..core.geometry import signed_area
 
 
@@ -55,31 +56,50 @@ def alpha_of(image) -> np.ndarray:
     return pixels[3::4].reshape(height, width)
 
 
-def plane_loops(alpha: np.ndarray, size: float, use_outline: bool, threshold: float):
+OUTLINES = ("VISIBLE", "THRESHOLD", "RECTANGLE")
+
+
+def plane_loops(alpha: np.ndarray, size: float, mode: str, threshold: float = 0.5):
     """The plane's outline loops in object units, and whether they follow the alpha.
 
-    The longer image side measures ``size``; the full rectangle when the
-    outline is off or nothing is transparent.
+    ``mode``: VISIBLE covers every pixel above alpha 1/255 (gaps of a few
+    pixels closed, grown a little: the texture's alpha does the cut-out);
+    THRESHOLD follows the pixels above ``threshold`` tightly; RECTANGLE, or
+    an image with nothing transparent, gives the full image.  The longer
+    image side measures ``size``.
     """
+    if mode not in OUTLINES:
+        raise ValueError(f"outline: expected one of {', '.join(OUTLINES)}, got {mode!r}")
     height, width = alpha.shape
     scale = size / max(width, height)
     centre = complex(width, height) / 2
-    opaque = alpha > threshold
-    if use_outline and not opaque.any():
-        raise ImageProblem(f"no pixel is more opaque than the threshold {threshold:g}: "
-                           "lower Alpha Threshold or turn off Alpha Outline")
-    if use_outline and not opaque.all():
-        loops = outline.trace_alpha(alpha, threshold)
+    if mode == "VISIBLE":
+        field, level = mesh_quality.visible_mask(alpha).astype(np.float32), 0.5
+        if not field.any():
+            raise ImageProblem("the image is fully transparent (no pixel has alpha above 1/255)")
+    else:
+        field, level = alpha, threshold
+        if mode == "THRESHOLD" and not (alpha > threshold).any():
+            raise ImageProblem(f"no pixel is more opaque than the threshold {threshold:g}: "
+                               "lower Alpha Threshold or pick another Outline")
+    if mode != "RECTANGLE" and not (field > level).all():
+        loops = outline.trace_alpha(field, level)
         return [(loop - centre) * scale for loop in loops], True
     corners = np.array([0, width, width + 1j * height, 1j * height]) - centre
     return [corners * scale], False
 
 
-def triangulate(loops, vertex_count: int):
-    """Vertices ``(m, 2)`` and CCW triangles ``(t, 3)`` filling the region at about ``vertex_count`` vertices."""
+def triangulate(loops, vertex_count: int, keep_islands: bool = True):
+    """Vertices ``(m, 2)`` and CCW triangles ``(t, 3)`` filling the region at about ``vertex_count`` vertices.
+
+    Holes smaller than a triangle are filled (they would only make slivers);
+    islands that small are kept when ``keep_islands`` (a dot of the drawing),
+    else dropped.  No triangle is flat (``mesh_quality.drop_slivers``).
+    """
     spacing = outline.spacing_for(loops, vertex_count)
-    # Islands and holes smaller than a triangle would only make slivers.
-    loops = [loop for loop in loops if abs(signed_area(loop)) >= 0.5 * spacing * spacing]
+    tiny = 0.5 * spacing * spacing
+    # Outlines run counter-clockwise (positive area), holes clockwise.
+    loops = [loop for loop in loops if abs(signed_area(loop)) >= tiny or (keep_islands and signed_area(loop) > 0)]
     if not loops:
         raise ImageProblem("the opaque part is smaller than one triangle at this density: "
                            "raise Vertex Count")
@@ -99,8 +119,9 @@ def triangulate(loops, vertex_count: int):
     # The triangulation fills the convex hull: keep the triangles inside the outline.
     centroids = xy[triangles].mean(axis=1)
     triangles = triangles[outline.inside_region(boundary, centroids[:, 0] + 1j * centroids[:, 1])]
-    used, triangles = np.unique(triangles, return_inverse=True)
-    return xy[used], triangles.reshape(-1, 3)
+    # Three collinear outline points make a flat triangle whose centroid lies
+    # on the outline itself; the filter cannot tell its side.
+    return mesh_quality.drop_slivers(xy, mesh_quality.flip_caps(xy, triangles))
 
 
 def make_mesh(name: str, xy: np.ndarray, triangles: np.ndarray, width: float, height: float):
@@ -146,9 +167,27 @@ def make_material(image, shader: str):
         links.new(texture.outputs["Color"], bsdf.inputs["Base Color"])
         links.new(texture.outputs["Alpha"], bsdf.inputs["Alpha"])
         links.new(bsdf.outputs["BSDF"], out.inputs["Surface"])
-    # EEVEE: transparency needs a non-opaque render method (4.2+), or a blend mode before.
-    if hasattr(material, "surface_render_method"):
-        material.surface_render_method = "DITHERED"
-    else:
-        material.blend_method = "HASHED"
+    material.surface_render_method = "BLENDED"  # EEVEE: semi-transparent pixels blend, not dithered
     return material
+
+
+def keep_with_file(image, pack: bool) -> str:
+    """Pack ``image`` into the .blend, or keep it external with a path relative to the .blend.
+
+    Returns a warning, or ''.  A relative path needs a saved .blend; until
+    then the path stays absolute (Blender makes it relative on save).
+    """
+    if image.packed_file is not None or image.source not in {"FILE", "GENERATED"}:
+        return ""
+    if pack:
+        try:
+            image.pack()
+        except RuntimeError as problem:
+            return f"the image could not be packed into the .blend ({problem}); it stays a separate file"
+        return ""
+    if image.source == "FILE" and bpy.data.is_saved and image.filepath and not image.filepath.startswith("//"):
+        try:
+            image.filepath = bpy.path.relpath(image.filepath)
+        except ValueError:  # another drive (Windows): no relative path exists
+            return "the image is on another drive than the .blend: its path stays absolute"
+    return ""

@@ -3,7 +3,8 @@ Bind/Unbind/Rebind, status."""
 
 import bpy
 
-from .properties import CAGE_METHODS, CONTROL_METHODS
+from ..core.methods import CONTROLS
+from .properties import method_spec
 
 
 class MeshObjectPanel:
@@ -44,16 +45,16 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         settings = context.object.complex_deform
-        method = settings.method
+        spec = method_spec(settings)
 
         layout.prop(settings, "enabled")
         layout.prop(settings, "method")
         layout.prop(settings, "cage")
-        if method in CONTROL_METHODS:
+        if spec.driven_by == CONTROLS:
             layout.prop(settings, "controls")
-        if method == "P2P":
-            layout.prop(settings, "smoothness")
-            layout.prop(settings, "exact_pins")
+        for parameter in spec.parameters:
+            layout.prop(settings, parameter.setting)
+        if spec.takes_control_rotation:
             layout.prop(settings, "use_control_rotation")
 
         row = layout.row(align=True)
@@ -69,12 +70,34 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         if settings.last_error:
             for index, line in enumerate(_wrap(settings.last_error, 48)):
                 col.label(text=line, icon="ERROR" if index == 0 else "BLANK1")
+        for notice in filter(None, settings.notice.split("\n")):
+            for index, line in enumerate(_wrap(notice, 48)):
+                col.label(text=line, icon="INFO" if index == 0 else "BLANK1")
         if not settings.is_bound:
             col.label(text="Not bound", icon="INFO")
             return
         col.label(text=f"Bound: {settings.vertex_count} vertices, {settings.cage_count} cage points, "
                        f"{settings.control_count} controls")
         col.label(text=f"Matrix: {settings.matrix_size}; bind {settings.bind_seconds:.2f} s")
+
+
+class OBJECT_PT_complex_deform_control(bpy.types.Panel):
+    """On a control empty: its Depth (which part is drawn in front where parts overlap)."""
+
+    bl_label = "Complex Deform Control"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type == "EMPTY"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.prop(context.object.complex_deform, "depth")
 
 
 def _wrap(text, width):
@@ -89,7 +112,8 @@ def _wrap(text, width):
         yield line
 
 
-classes = (OBJECT_PT_complex_deform, sidebar_twin(OBJECT_PT_complex_deform))
+classes = (OBJECT_PT_complex_deform, sidebar_twin(OBJECT_PT_complex_deform),
+           OBJECT_PT_complex_deform_control, sidebar_twin(OBJECT_PT_complex_deform_control))
 
 
 register, unregister = bpy.utils.register_classes_factory(classes)

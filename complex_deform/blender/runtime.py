@@ -28,6 +28,7 @@ class Entry:
     status: str = ""
     written: object = None  # (m, 3) float32 positions of the last write; None: take the mesh as it is
     to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
+    depth_weights: object = None  # (m, p) core.depth.influence at the rest positions, when a depth is set
 
 
 _entries: dict[str, Entry] = {}
