@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import core
 from ..core import depth, methods
-from . import overlay, rest, runtime, scene_io
+from . import overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .properties import method_spec
 from .scene_io import Fault
@@ -52,14 +52,15 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
                          "put empties in the Controls collection and rebind")
     if spec.needs_cage and data.cage.size == 0:
         raise ValueError(f"the {spec.label} method needs a cage curve: set Cage and rebind")
+    budget = preferences.memory_limit_bytes()
     if spec.driven_by == CAGE:
-        return core.bind(spec.key, data.cage, xy, derivative=derivative)
+        return core.bind(spec.key, data.cage, xy, derivative=derivative, memory_limit=budget)
     values = key[1:1 + len(spec.parameters)]
     params = {parameter.name: value for parameter, value in zip(spec.parameters, values)}
     if spec.takes_control_rotation and any(key[-1]):
         params["derivative_targets"] = np.array(key[-1], bool)
     cage = data.cage if data.cage.size else None
-    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, **params)
+    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, memory_limit=budget, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -75,6 +76,9 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
     if obj.mode == "EDIT":
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    linked = linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared)
@@ -111,7 +115,10 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
 
     cage_xy = np.zeros(0, complex)
     if cage is not None:
-        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, scene_io.cage_world(cage, depsgraph)))
+        _check_cage_scale(cage, depsgraph)
+        world = scene_io.cage_world(cage, depsgraph)
+        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, world))
+        _check_cage_area(cage, world, cage_xy)
     controls = axes = np.zeros(0, complex)
     if empties:
         locations, matrices = scene_io.empties_world(empties, depsgraph)
@@ -129,6 +136,33 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     return data, deformer
 
 
+def linked_problem(obj) -> str | None:
+    """Why ``obj`` cannot be bound or written: its mesh comes from another .blend file."""
+    for block in (obj, obj.data):
+        library = getattr(block, "library", None)
+        if library is not None:
+            return (f"'{block.name}' is linked from library '{library.filepath}': its vertices cannot be "
+                    "changed here; make it local (Object > Relations > Make Local), then Bind")
+    return None
+
+
+def _check_cage_scale(cage, depsgraph) -> None:
+    """A cage object scaled to zero in its plane would collapse the mesh onto a point or a line."""
+    matrix = scene_io.as_array(cage.evaluated_get(depsgraph).matrix_world)[:3, :2]
+    if np.linalg.svd(matrix, compute_uv=False)[-1] <= 1e-9 * max(np.abs(matrix).max(), 1e-300):
+        raise Fault(f"the cage '{cage.name}' is scaled to zero (its Scale in X or Y is 0): "
+                    "give it a non-zero Scale")
+
+
+def _check_cage_area(cage, world: np.ndarray, in_plane: np.ndarray) -> None:
+    """A cage whose points lie on a line of its XY plane (seen edge-on) encloses no area."""
+    extent = np.ptp(world, axis=0).max() if world.size else 0.0
+    doubled = np.sum((np.conj(in_plane) * np.roll(in_plane, -1)).imag) if in_plane.size else 0.0
+    if abs(doubled) <= 1e-9 * extent * extent:
+        raise Fault(f"cage curve: the cage '{cage.name}' has zero area in its own XY plane (it is seen "
+                    "edge-on, or its points are on a line): draw it in the curve's XY plane around the mesh")
+
+
 def bind(obj, depsgraph) -> rest.Rest:
     """Bind (or rebind) ``obj``; on any error nothing in the scene has changed."""
     data, deformer = capture(obj, depsgraph)
@@ -144,18 +178,33 @@ def bind(obj, depsgraph) -> rest.Rest:
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
     item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
+    item.written = scene_io.mesh_positions(obj.data)
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
     return data
 
 
 def unbind(obj) -> str:
-    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''."""
+    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''.
+
+    Always succeeds: what cannot be restored (a linked mesh, damaged rest
+    data, changed topology) is left as it is and named in the warning.
+    """
     settings = obj.complex_deform
     warning = ""
-    if rest.is_bound(settings):
-        data = rest.load(settings)
-        if data.n_vertices == len(obj.data.vertices):
+    linked = linked_problem(obj)
+    if linked:
+        warning = f"its rest shape was not restored: {linked[0].lower() + linked[1:]}"
+    elif rest.is_bound(settings):
+        try:
+            data = rest.load(settings)
+        except (KeyError, ValueError, TypeError) as problem:
+            data = None
+            warning = (f"its stored rest data is damaged ({type(problem).__name__}: {problem}); the mesh was "
+                       "left as it is (the rest shape could not be restored)")
+        if data is None:
+            pass
+        elif data.n_vertices == len(obj.data.vertices):
             untouched = scene_io.restore_positions(obj.data, data.positions, data.keys)
             if untouched:
                 warning = (f"the shape keys {', '.join(untouched)} were added after bind and were left as "
@@ -164,7 +213,8 @@ def unbind(obj) -> str:
             warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
                        "its rest positions could not be restored")
     rest.clear(settings)
-    overlay.remove(obj.data)  # an unbound mesh has no map to show
+    if not linked:
+        overlay.remove(obj.data)  # an unbound mesh has no map to show
     runtime.forget(obj.name)
     runtime.set_status(obj.name, "")
     return warning
@@ -199,6 +249,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
         problem = scene_io.cage_problem(cage)
         if problem:
             raise Fault(f"{problem}, then Rebind")
+        _check_cage_scale(cage, depsgraph)
         points = scene_io.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
@@ -374,8 +425,11 @@ def _update(obj, depsgraph) -> bool:
     item, data = _rest_for(obj, settings)
     mesh = obj.data
     if obj.mode == "EDIT":
-        raise Fault(f"paused while '{obj.name}' is in Edit Mode; vertex edits made now are not kept "
-                    "(the rest shape was stored at bind): to reshape the mesh, Unbind, edit, then Bind")
+        raise Fault(f"paused while '{obj.name}' is in Edit Mode; the rest shape was stored at bind, so vertex "
+                    "edits made now keep the plane paused afterwards: to reshape the mesh, Unbind, edit, then Bind")
+    linked = linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared + ", then Rebind")
@@ -383,6 +437,13 @@ def _update(obj, depsgraph) -> bool:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")
     source = _deformation_input(mesh, data.positions, data.keys)
+    current = scene_io.mesh_positions(mesh)
+    if item.written is None:
+        item.written = current  # after a reload or undo the mesh shows the deformer's last write
+    elif not np.array_equal(current, item.written):
+        raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
+                    "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
+                    "or Rebind to deform again")
     # Settings come from the original: the animation system writes animated
     # values back to it for the active depsgraph, while the evaluated copy can
     # be stale (it is not re-evaluated when only ID properties change).
@@ -391,6 +452,7 @@ def _update(obj, depsgraph) -> bool:
         if item.signature == "disabled":
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
+        item.written = scene_io.mesh_positions(mesh)
         overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
@@ -406,6 +468,7 @@ def _update(obj, depsgraph) -> bool:
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
+    item.written = scene_io.mesh_positions(mesh)
     overlay.refresh(obj, item, key, targets, derivatives, moved, deformer)
     item.signature = signature
     return True
@@ -416,12 +479,24 @@ _CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empti
                ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
 
 
+# The core's advice names its arguments; the artist sees the UI's settings.
+_CORE_SETTINGS = (
+    ("raise memory_limit", "raise Memory Limit in the add-on preferences (Edit > Preferences > Add-ons > "
+                           "Complex Deform)"),
+    ("use exact=True", "turn on Exact Pins"),
+    ("use fewer mesh vertices", "lower the Vertex Count (fewer mesh vertices)"),
+    ("raise resolution or simplify the cage", "simplify the cage (fewer, longer edges)"),
+)
+
+
 def artist_message(problem: Exception) -> str:
     text = str(problem).strip() or type(problem).__name__
     for core_name, scene_name in _CORE_NAMES:
         if text.lower().startswith(core_name):
             text = scene_name + text[len(core_name):]
             break
+    for core_words, ui_words in _CORE_SETTINGS:
+        text = text.replace(core_words, ui_words)
     return text[0].upper() + text[1:]
 
 
