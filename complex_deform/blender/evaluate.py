@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import core
 from ..core import depth, methods
-from . import overlay, preferences, rest, runtime, scene_io
+from . import guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .properties import method_spec
 from .scene_io import Fault
@@ -76,7 +76,7 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
     if obj.mode == "EDIT":
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
-    linked = linked_problem(obj)
+    linked = guards.linked_problem(obj)
     if linked:
         raise Fault(linked)
     shared = _shared_mesh_problem(obj)
@@ -136,16 +136,6 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     return data, deformer
 
 
-def linked_problem(obj) -> str | None:
-    """Why ``obj`` cannot be bound or written: its mesh comes from another .blend file."""
-    for block in (obj, obj.data):
-        library = getattr(block, "library", None)
-        if library is not None:
-            return (f"'{block.name}' is linked from library '{library.filepath}': its vertices cannot be "
-                    "changed here; make it local (Object > Relations > Make Local), then Bind")
-    return None
-
-
 def _check_cage_scale(cage, depsgraph) -> None:
     """A cage object scaled to zero in its plane would collapse the mesh onto a point or a line."""
     matrix = scene_io.as_array(cage.evaluated_get(depsgraph).matrix_world)[:3, :2]
@@ -192,7 +182,7 @@ def unbind(obj) -> str:
     """
     settings = obj.complex_deform
     warning = ""
-    linked = linked_problem(obj)
+    linked = guards.linked_problem(obj)
     if linked:
         warning = f"its rest shape was not restored: {linked[0].lower() + linked[1:]}"
     elif rest.is_bound(settings):
@@ -427,7 +417,7 @@ def _update(obj, depsgraph) -> bool:
     if obj.mode == "EDIT":
         raise Fault(f"paused while '{obj.name}' is in Edit Mode; the rest shape was stored at bind, so vertex "
                     "edits made now keep the plane paused afterwards: to reshape the mesh, Unbind, edit, then Bind")
-    linked = linked_problem(obj)
+    linked = guards.linked_problem(obj)
     if linked:
         raise Fault(linked)
     shared = _shared_mesh_problem(obj)

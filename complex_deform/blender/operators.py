@@ -103,7 +103,8 @@ class COMPLEX_DEFORM_OT_unbind(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return guards.passes(cls, guards.bound_problem(context.active_object, "unbind"))
+        # A linked plane can be unbound too: Unbind restores what it can and says what it could not.
+        return guards.passes(cls, guards.bound_problem(context.active_object, "unbind", editable=False))
 
     def execute(self, context):
         obj = _active_mesh(context)
