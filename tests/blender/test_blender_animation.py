@@ -1,4 +1,4 @@
-"""Item 3: animated empties (keyframed, parented, constrained), keyframed curve points, hooks and
+"""Animated empties (keyframed, parented, constrained), keyframed curve points, hooks and
 curve shape keys drive the deformation; ``frame_set`` equals the core on the same targets."""
 
 import bpy

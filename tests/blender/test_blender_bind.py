@@ -1,4 +1,4 @@
-"""Items 1, 2, 8: bind captures the rest in the cage's plane; live edits; bad input changes nothing."""
+"""Bind captures the rest in the cage's plane; live edits; bad input changes nothing."""
 
 import bpy
 import numpy as np

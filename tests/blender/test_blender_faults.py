@@ -1,4 +1,4 @@
-"""Item 7: faults never raise per frame; the status says why and how to fix it."""
+"""Faults never raise per frame; the status says why and how to fix it."""
 
 from types import SimpleNamespace
 

@@ -1,4 +1,4 @@
-"""Item 5: unbind is exact; shape keys and later modifiers keep working; enabled; shared cages."""
+"""Unbind is exact; shape keys and later modifiers keep working; enabled; shared cages."""
 
 import bpy
 import numpy as np

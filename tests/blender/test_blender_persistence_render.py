@@ -1,4 +1,4 @@
-"""Items 4 and 6: headless Cycles renders show the deformation; a saved file deforms the same
+"""Headless Cycles renders show the deformation; a saved file deforms the same
 in a fresh process without rebinding."""
 
 import json

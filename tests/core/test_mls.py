@@ -170,3 +170,20 @@ def test_rigid_stores_what_a_frame_needs():
 def test_bad_input_is_refused_with_a_clear_message(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_rigid_mls_in_float32_keeps_its_digits_far_from_the_origin():
+    """Targets 1e4 sizes from the origin: the float32 result is right to its own rounding (about one ulp).
+
+    Without shifting the targets by their mean first, float32's products cancel large coordinates
+    and the error grows to 2-4 ulp (measured over seeds); 1.5 ulp separates the two.
+    """
+    rng = np.random.default_rng(4)
+    controls = rng.uniform(-1, 1, 20) + 1j * rng.uniform(-1, 1, 20)
+    points = 0.5 * (rng.uniform(-1, 1, 200) + 1j * rng.uniform(-1, 1, 200))
+    moved = controls * np.exp(0.3j) + 0.1 * (rng.uniform(-1, 1, 20) + 1j * rng.uniform(-1, 1, 20))
+    far = 1e4 * (1 + 1j)
+    exact = RigidMLS(controls, points, dtype=np.complex128).deform(moved)  # translation-covariant reference
+    stored = RigidMLS(controls, points, dtype=np.complex64).deform(moved + far)
+    ulp = float(np.spacing(np.float32(abs(far))))
+    assert np.abs(stored - far - exact).max() < 1.5 * ulp
