@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from complex_deform.core.geometry import as_points
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = [(path, block) for path in (ROOT / "README.md", ROOT / "docs" / "api.md")
             for block in re.findall(r"```python\n(.*?)```", path.read_text(), re.S)
@@ -18,3 +20,11 @@ def test_example_runs(path, code):
     exec(compile(code, str(path), "exec"), namespace)
     moved = [v for k, v in namespace.items() if k in ("moved", "bent", "dragged")]
     assert moved and all(np.isfinite(v).all() for v in moved)
+    deformer, points = namespace.get("deformer"), namespace.get("points")
+    if deformer is not None and points is not None:
+        z = as_points(points)
+        scale = np.ptp(z.real) + np.ptp(z.imag)
+        # At its rest targets a bound deformer gives the points back (every method's identity) ...
+        np.testing.assert_allclose(deformer.deform(deformer.rest_targets), z, atol=1e-5 * scale)
+        # ... and what the example shows moved them.
+        assert any(np.abs(np.asarray(v) - z).max() > 1e-6 * scale for v in moved if np.shape(v) == z.shape)
