@@ -23,7 +23,8 @@ USER_RESOURCES = blender_env.use_private_user_folder(force=True)  # removed at e
 _session = None
 
 
-def pytest_sessionstart(session):
+def pytest_sessionfinish(session):
+    # Not pytest_sessionstart: a conftest below the rootdir (``pytest tests``) loads after the session started.
     global _session
     _session = session
 
