@@ -7,17 +7,22 @@ from ..core.methods import CONTROLS
 from .properties import method_spec
 
 
-class MeshObjectPanel:
-    """Where every Complex Deform panel lives: Object properties of a mesh."""
+class ObjectPanel:
+    """Where every Complex Deform panel lives: Object properties of an object of ``object_type``."""
 
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
     bl_context = "object"
+    object_type = "MESH"
 
     @classmethod
     def poll(cls, context):
         obj = context.object
-        return obj is not None and obj.type == "MESH"
+        return obj is not None and obj.type == cls.object_type
+
+
+class MeshObjectPanel(ObjectPanel):
+    """The plane's panels."""
 
 
 SIDEBAR_TAB = "Complex Deform"
@@ -79,18 +84,11 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         col.label(text=f"Matrix: {settings.matrix_size}; bind {settings.bind_seconds:.2f} s")
 
 
-class OBJECT_PT_complex_deform_control(bpy.types.Panel):
+class OBJECT_PT_complex_deform_control(ObjectPanel, bpy.types.Panel):
     """On a control empty: its Depth (which part is drawn in front where parts overlap) and Rotation."""
 
     bl_label = "Complex Deform Control"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
-    bl_context = "object"
-
-    @classmethod
-    def poll(cls, context):
-        obj = context.object
-        return obj is not None and obj.type == "EMPTY"
+    object_type = "EMPTY"
 
     def draw(self, context):
         layout = self.layout
