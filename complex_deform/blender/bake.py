@@ -27,14 +27,12 @@ import numpy as np
 from bpy.props import EnumProperty, IntProperty, StringProperty
 
 from .. import pointcache
-from . import compat, evaluate, guards, rest, runtime, scene_io
-from .scene_io import Fault
+from . import compat, evaluate, guards, rest, scene_io
+from .compat import PATH_OPTIONS
+from .outputs import frames_of, writable_target
+from .messages import Fault, artist_message
 
 CACHE_MODIFIER = "Complex Deform Cache"
-# "//" paths are relative to the .blend; newer Blenders ask operators to say they accept them
-# (older ones do not know the option).
-PATH_OPTIONS = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
-                if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties else set())
 KEY_PREFIX = "Complex Deform "
 FORMAT_ITEMS = [
     ("PC2", "PC2 Cache", "Point cache (.pc2) read by a Mesh Cache modifier; also read by 3ds Max, Maya, Houdini"),
@@ -56,25 +54,6 @@ def default_cache_path(obj, format: str) -> str:
     return os.path.join(tempfile.gettempdir(), "complex_deform", f"{name}.{extension}")
 
 
-def writable_target(path: str) -> str:
-    """The absolute file ``path`` names, its folder created; a Fault says why it cannot be written."""
-    if path.startswith("//") and not bpy.data.is_saved:
-        raise Fault(f"'{path}' is relative to the .blend, which is not saved yet: save it or give an absolute path")
-    target = os.path.abspath(bpy.path.abspath(path))
-    if os.path.isdir(target):
-        raise Fault(f"the cache path '{path}' is a folder: give a file name")
-    folder = os.path.dirname(target)
-    try:
-        os.makedirs(folder, exist_ok=True)
-    except OSError as problem:
-        reason = "a file is in the way" if isinstance(problem, (FileExistsError, NotADirectoryError)) \
-            else problem.strerror
-        raise Fault(f"cannot create the folder '{folder}' ({reason}): pick another File Path")
-    if not os.access(folder, os.W_OK):
-        raise Fault(f"the folder of '{path}' is not writable: pick another File Path")
-    return target
-
-
 # --- stepping through the frames ----------------------------------------------
 
 @contextmanager
@@ -93,29 +72,6 @@ def modifiers_off(obj):
 def mixed_positions(obj, depsgraph) -> np.ndarray:
     """Object-local positions with shape keys mixed and (hidden) modifiers skipped, float32 ``(m, 3)``."""
     return scene_io.mesh_positions(obj.evaluated_get(depsgraph).data)
-
-
-def frames_of(context, obj, frames, read):
-    """Set each frame in turn (the extension's handler deforms ``obj``) and yield ``read(obj, depsgraph)``.
-
-    A problem the handler records (a cage deleted, a count changed) stops
-    the bake as a Fault.  The scene's frame is restored afterwards.
-    """
-    scene = context.scene
-    frame, subframe = scene.frame_current, scene.frame_subframe
-    wm = context.window_manager
-    wm.progress_begin(0, len(frames))
-    try:
-        for index, number in enumerate(frames):
-            scene.frame_set(number)
-            problem = runtime.status(obj.name)
-            if problem:
-                raise Fault(f"at frame {number}: {problem}")
-            yield read(obj, context.evaluated_depsgraph_get())
-            wm.progress_update(index + 1)
-    finally:
-        wm.progress_end()
-        scene.frame_set(frame, subframe=subframe)
 
 
 # --- what a bake leaves in the scene ------------------------------------------
@@ -199,7 +155,7 @@ class COMPLEX_DEFORM_OT_bake(bpy.types.Operator):
         try:
             return self._bake(context)
         except (Fault, OSError, ValueError) as problem:
-            self.report({"ERROR"}, f"Cannot bake: {evaluate.artist_message(problem)}")
+            self.report({"ERROR"}, f"Cannot bake: {artist_message(problem)}")
             return {"CANCELLED"}
 
     def _bake(self, context):

@@ -11,6 +11,12 @@ from __future__ import annotations
 import bpy
 
 
+# A file-path property may hold "//" paths relative to the .blend: from 4.5 operators say so with
+# this option (4.2 does not know it and accepts them without).
+PATH_OPTIONS = ({"PATH_SUPPORTS_BLEND_RELATIVE"}
+                if "is_path_supports_blend_relative" in bpy.types.Property.bl_rna.properties else set())
+
+
 def clear_mesh_cache_flips(modifier) -> None:
     """No axis flip on a Mesh Cache modifier.
 

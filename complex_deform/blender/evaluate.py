@@ -15,15 +15,14 @@ from .. import core
 from ..core import depth, methods
 from . import guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
-from .properties import method_spec
-from .scene_io import Fault
+from .messages import Fault, artist_message
 
 
 def settings_key(settings, empties=None) -> tuple:
     """The settings a deformer depends on (other than the rest data): the method, its parameters'
     values and, where the method takes it, which control ``empties`` have a Fixed rotation
     (default: the empties in Controls now)."""
-    spec = method_spec(settings)
+    spec = methods.by_blender_id(settings.method)
     values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
     if not spec.takes_control_rotation:
         return (settings.method, *values)
@@ -83,7 +82,7 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     if shared:
         raise Fault(shared)
     settings = obj.complex_deform
-    spec = method_spec(settings)
+    spec = methods.by_blender_id(settings.method)
     cage = settings.cage
     if spec.needs_cage or cage is not None:
         problem = scene_io.cage_problem(cage)
@@ -230,7 +229,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
     """
-    spec = method_spec(live)
+    spec = methods.by_blender_id(live.method)
     derivatives = None
     if spec.driven_by == CAGE:
         cage = settings.cage
@@ -285,8 +284,7 @@ def update(obj, depsgraph) -> bool:
     name = obj.name
     try:
         written = _update(obj, depsgraph)
-        # What the method said of the last frame it computed (P2P Rigid: a pose kept fold-free), else nothing.
-        changed = runtime.set_status(name, runtime.entry(name, rest.bind_id(obj.complex_deform)).note)
+        changed = runtime.set_status(name, "")
     except (Fault, ValueError) as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
         if changed and depsgraph.mode == "RENDER":
@@ -332,7 +330,7 @@ def current_frame(settings, data: rest.Rest, depsgraph) -> np.ndarray:
 
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
-    spec = method_spec(live)
+    spec = methods.by_blender_id(live.method)
     empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
     key = settings_key(live, empties)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
@@ -459,35 +457,10 @@ def _update(obj, depsgraph) -> bool:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
     item.written = scene_io.mesh_positions(mesh)
-    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer)
+    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
+                    lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
     return True
-
-
-# The core names its inputs as a script would; an artist sees scene objects.
-_CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empties:"),
-               ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
-
-
-# The core's advice names its arguments; the artist sees the UI's settings.
-_CORE_SETTINGS = (
-    ("raise memory_limit", "raise Memory Limit in the add-on preferences (Edit > Preferences > Add-ons > "
-                           "Complex Deform)"),
-    ("use exact=True", "turn on Exact Pins"),
-    ("use fewer mesh vertices", "lower the Vertex Count (fewer mesh vertices)"),
-    ("raise resolution or simplify the cage", "simplify the cage (fewer, longer edges)"),
-)
-
-
-def artist_message(problem: Exception) -> str:
-    text = str(problem).strip() or type(problem).__name__
-    for core_name, scene_name in _CORE_NAMES:
-        if text.lower().startswith(core_name):
-            text = scene_name + text[len(core_name):]
-            break
-    for core_words, ui_words in _CORE_SETTINGS:
-        text = text.replace(core_words, ui_words)
-    return text[0].upper() + text[1:]
 
 
 def _redraw() -> None:

@@ -30,9 +30,10 @@ from bpy.props import BoolProperty, FloatProperty, IntProperty, StringProperty
 from mathutils import Matrix
 
 from ..core import image_grid
-from . import evaluate, guards, rest, scene_io
-from .bake import PATH_OPTIONS, frames_of, writable_target
-from .scene_io import Fault
+from . import guards, rest, scene_io
+from .compat import PATH_OPTIONS
+from .outputs import frames_of, writable_target
+from .messages import Fault, artist_message
 
 CAMERA_NAME = "Complex Deform Export Camera"
 MARGIN_PIXELS = 2  # fitted camera: empty pixels kept around the shape, so antialiased edges are not cut
@@ -278,7 +279,7 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
         try:
             return self._export(context)
         except (Fault, OSError, RuntimeError, ValueError) as problem:  # RuntimeError: the render failed
-            self.report({"ERROR"}, f"Cannot export: {evaluate.artist_message(problem)}")
+            self.report({"ERROR"}, f"Cannot export: {artist_message(problem)}")
             return {"CANCELLED"}
 
     def _export(self, context):

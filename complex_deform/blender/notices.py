@@ -5,10 +5,9 @@ Read by the ``notice`` status property (a getter: computing it writes nothing).
 
 from __future__ import annotations
 
-from . import scene_io
+from ..core import methods
+from . import rest, runtime, scene_io
 from .bake import CACHE_MODIFIER
-from ..core.methods import CONTROLS
-from .properties import method_spec
 
 
 def notices(obj) -> list[str]:
@@ -17,14 +16,18 @@ def notices(obj) -> list[str]:
         return []
     settings = obj.complex_deform
     found = []
-    spec = method_spec(settings)
-    if spec.driven_by != CONTROLS and scene_io.control_empties(settings.controls):
+    spec = methods.by_blender_id(settings.method)
+    if spec.driven_by != methods.CONTROLS and scene_io.control_empties(settings.controls):
         found.append(f"The Controls are not used: {spec.label} follows the cage alone. To drive the plane with "
                      "the empties, pick Point to Point (or an MLS method), then Bind")
     cache = obj.modifiers.get(CACHE_MODIFIER)
     if cache is not None and cache.type == "MESH_CACHE" and cache.show_viewport:
         found.append(f"The baked cache (modifier '{CACHE_MODIFIER}') overrides the live deformation: "
                      "changes show after Bake again, or turn the modifier off or remove it to see them live")
+    if rest.is_bound(settings):
+        note = runtime.entry(obj.name, rest.bind_id(settings)).note  # what the method said of the last frame
+        if note:
+            found.append(note)
     return found
 
 

@@ -4,7 +4,7 @@ import bpy
 from bpy.props import BoolProperty
 
 from . import evaluate, guards, notices, rest, scene_io
-from .scene_io import Fault
+from .messages import Fault, artist_message
 
 
 def _active_mesh(context):
@@ -47,7 +47,7 @@ class _BindBase:
         try:
             data = evaluate.bind(obj, context.evaluated_depsgraph_get())
         except (Fault, ValueError) as problem:
-            self.report({"ERROR"}, f"Cannot bind: {evaluate.artist_message(problem)}")
+            self.report({"ERROR"}, f"Cannot bind: {artist_message(problem)}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()

@@ -33,11 +33,13 @@ CACHED_MESHES = 16
 _triangles: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def refresh(obj, item, key, targets=None, derivatives=None, moved=None, deformer=None) -> None:
+def refresh(obj, item, key, targets=None, derivatives=None, moved=None, deformer=None,
+            derivative_deformer=None) -> None:
     """After a write: update the overlay of ``obj`` if it is on (``key=None``: the rest shape is shown).
 
     A deformer that knows its Jacobian's singular values (P2P Rigid, a harmonic map) gives the scale
-    as their geometric mean (the area's) and folds where the smaller one is not positive.
+    as their geometric mean (the area's) and folds where the smaller one is not positive.  For the
+    other conformal maps ``derivative_deformer()`` binds g' (cached beside the map's deformer).
     """
     if not obj.complex_deform.show_distortion:
         return
@@ -50,9 +52,7 @@ def refresh(obj, item, key, targets=None, derivatives=None, moved=None, deformer
         singular = deformer.singular_values()
         scale = np.sqrt(np.abs(singular[:, 0] * singular[:, 1]))
     elif methods.by_blender_id(key[0]).has_derivative:
-        from .evaluate import build_deformer  # evaluate imports this module
-
-        derivative = runtime.deformer(item, ("DERIVATIVE", *key), lambda: build_deformer(data, key, True))
+        derivative = runtime.deformer(item, ("DERIVATIVE", *key), derivative_deformer)
         scale = np.abs(derivative.deform(targets, derivatives))
     else:
         scale = None
@@ -102,16 +102,3 @@ def remove(mesh) -> None:
         found = mesh.attributes.get(name)
         if found is not None:
             mesh.attributes.remove(found)
-
-
-def toggled(settings, context) -> None:
-    """``show_distortion`` changed: draw the overlay now (rewriting the mesh once), or remove it."""
-    obj = settings.id_data
-    if obj.type != "MESH":
-        return
-    if not settings.show_distortion:
-        remove(obj.data)
-        return
-    from . import evaluate  # evaluate imports this module
-
-    evaluate.refresh(obj, context, force=True)

@@ -3,8 +3,7 @@ Bind/Unbind/Rebind, status."""
 
 import bpy
 
-from ..core.methods import CONTROLS
-from .properties import method_spec
+from ..core import methods
 
 
 class ObjectPanel:
@@ -50,12 +49,12 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         settings = context.object.complex_deform
-        spec = method_spec(settings)
+        spec = methods.by_blender_id(settings.method)
 
         layout.prop(settings, "enabled")
         layout.prop(settings, "method")
         layout.prop(settings, "cage")
-        if spec.driven_by == CONTROLS:
+        if spec.driven_by == methods.CONTROLS:
             layout.prop(settings, "controls")
         for parameter in spec.parameters:
             layout.prop(settings, parameter.setting)

@@ -10,7 +10,7 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
 from ..core import distortion, methods
-from . import overlay, rest, runtime
+from . import evaluate, notices, overlay, rest, runtime
 
 # Blender keeps only pointers into the strings a Method list callback returns:
 # every list handed out stays referenced here.
@@ -27,29 +27,30 @@ def method_items(_settings=None, _context=None) -> list:
     return _method_lists.setdefault(listed, list(listed))
 
 
-def method_spec(settings) -> methods.MethodSpec:
-    return methods.by_blender_id(settings.method)
-
-
 def _is_curve(_self, obj):
     return obj.type == "CURVE"
 
 
 def _refresh(settings, context):
-    from . import evaluate  # evaluate imports this module
-
     evaluate.refresh(settings.id_data, context)
 
 
 def _refresh_users(settings, context):
-    from . import evaluate  # evaluate imports this module
-
     evaluate.refresh_users_of(settings.id_data, context)
 
 
-def _notice(settings) -> str:
-    from . import notices  # notices imports this module
+def _distortion_toggled(settings, context) -> None:
+    """``show_distortion`` changed: draw the overlay now (rewriting the mesh once), or remove it."""
+    obj = settings.id_data
+    if obj.type != "MESH":
+        return
+    if settings.show_distortion:
+        evaluate.refresh(obj, context, force=True)
+    else:
+        overlay.remove(obj.data)
 
+
+def _notice(settings) -> str:
     return "\n".join(notices.notices(settings.id_data))
 
 
@@ -95,13 +96,13 @@ class ComplexDeformSettings(bpy.types.PropertyGroup):
         description="Deform the mesh; when off the rest shape is shown",
     )
     show_distortion: BoolProperty(
-        name="Show Distortion", default=False, update=overlay.toggled,
+        name="Show Distortion", default=False, update=_distortion_toggled,
         description="Write the map's local scale as the color attribute 'complex_deform_distortion' "
         "(blue shrinks, white keeps, red grows; green marks folds) on every update",
     )
     distortion_range: FloatProperty(
         name="Range", default=distortion.DEFAULT_RANGE, min=0.01, soft_max=3.0,
-        update=overlay.toggled,
+        update=_distortion_toggled,
         description="Show Distortion: the scale change at which the colour is fully red (1 + Range) or "
         "fully blue (1 / (1 + Range)); 0.3 shows 30 % changes, 3 shows up to 4x",
     )

@@ -11,9 +11,7 @@ from __future__ import annotations
 import numpy as np
 from mathutils import Matrix
 
-
-class Fault(Exception):
-    """A scene problem an artist can fix; its message says what and how."""
+from .messages import Fault
 
 
 def as_array(matrix) -> np.ndarray:

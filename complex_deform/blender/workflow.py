@@ -19,8 +19,7 @@ from .. import core
 from ..core import outline
 from . import evaluate, guards, image_plane, pins, rest, runtime, scene_io
 from .panels import MeshObjectPanel, sidebar_twin
-from .evaluate import artist_message
-from .scene_io import Fault
+from .messages import Fault, artist_message
 
 
 def _mesh_or_report(operator, context, doing: str):

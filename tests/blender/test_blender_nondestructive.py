@@ -2,7 +2,6 @@
 
 import bpy
 import numpy as np
-from mathutils import Vector
 
 import blender_scene as bs
 

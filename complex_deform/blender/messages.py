@@ -1,0 +1,33 @@
+"""What the artist reads: scene problems (``Fault``) and the core's messages in the UI's terms."""
+
+from __future__ import annotations
+
+
+class Fault(Exception):
+    """A scene problem an artist can fix; its message says what and how."""
+
+
+# The core names its inputs as a script would; an artist sees scene objects.
+_CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empties:"),
+               ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
+
+
+# The core's advice names its arguments; the artist sees the UI's settings.
+_CORE_SETTINGS = (
+    ("raise memory_limit", "raise Memory Limit in the add-on preferences (Edit > Preferences > Add-ons > "
+                           "Complex Deform)"),
+    ("use exact=True", "turn on Exact Pins"),
+    ("use fewer mesh vertices", "lower the Vertex Count (fewer mesh vertices)"),
+    ("raise resolution or simplify the cage", "simplify the cage (fewer, longer edges)"),
+)
+
+
+def artist_message(problem: Exception) -> str:
+    text = str(problem).strip() or type(problem).__name__
+    for core_name, scene_name in _CORE_NAMES:
+        if text.lower().startswith(core_name):
+            text = scene_name + text[len(core_name):]
+            break
+    for core_words, ui_words in _CORE_SETTINGS:
+        text = text.replace(core_words, ui_words)
+    return text[0].upper() + text[1:]
