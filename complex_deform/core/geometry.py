@@ -8,6 +8,7 @@ message that says what is wrong and what to do about it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 
@@ -60,8 +61,55 @@ def polygon_scale(polygon: np.ndarray) -> float:
     ) or 1.0
 
 
-def _segments_intersect(p1, p2, q1, q2, eps):
-    """Vectorised proper-or-touching intersection test of segments p and q."""
+# Shewchuk's error bound for the float orientation determinant: beyond it the sign is certain.
+_ORIENT_BOUND = (3.0 + 16.0 * np.finfo(float).eps) * np.finfo(float).eps
+
+
+def _exact_orientation(ax, ay, bx, by, cx, cy) -> int:
+    """Sign of ``cross(b - a, c - a)`` computed exactly on the doubles given."""
+    ax, ay, bx, by, cx, cy = (Fraction(float(v)) for v in (ax, ay, bx, by, cx, cy))
+    det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    return (det > 0) - (det < 0)
+
+
+def _float_orientation(a, b, c):
+    """Float sign of ``cross(b - a, c - a)`` and where Shewchuk's bound cannot vouch for it."""
+    left = (a.real - c.real) * (b.imag - c.imag)
+    right = (a.imag - c.imag) * (b.real - c.real)
+    det = left - right
+    return np.sign(det).astype(np.int8), np.abs(det) <= _ORIENT_BOUND * (np.abs(left) + np.abs(right))
+
+
+def _settle(sign, unsure, a, b, c):
+    """Redo the ``unsure`` entries of ``sign`` exactly (arrays broadcast to ``sign``'s shape)."""
+    if unsure.any():
+        a, b, c = np.broadcast_arrays(a, b, c)
+        for index in zip(*np.nonzero(unsure)):
+            sign[index] = _exact_orientation(a[index].real, a[index].imag, b[index].real,
+                                             b[index].imag, c[index].real, c[index].imag)
+    return sign
+
+
+def orientation(a, b, c) -> np.ndarray:
+    """Exact sign (-1, 0, 1) of ``cross(b - a, c - a)``: 1 when ``c`` is left of ``a -> b``.
+
+    The float determinant decides wherever Shewchuk's error bound proves its
+    sign; the rest (near-collinear triples) are redone in exact rationals on
+    the very doubles given, so no rounding can flip a decision.
+    """
+    a, b, c = np.broadcast_arrays(np.asarray(a, complex), np.asarray(b, complex), np.asarray(c, complex))
+    sign, unsure = _float_orientation(a, b, c)
+    return _settle(sign, unsure, a, b, c)
+
+
+def _within_box(a, b, c):
+    """``c`` inside the bounding box of segment ``a``-``b`` (exact comparisons)."""
+    return ((np.minimum(a.real, b.real) <= c.real) & (c.real <= np.maximum(a.real, b.real))
+            & (np.minimum(a.imag, b.imag) <= c.imag) & (c.imag <= np.maximum(a.imag, b.imag)))
+
+
+def _segments_near(p1, p2, q1, q2, eps):
+    """Tolerant proper-or-touching test: touching within ``eps`` (a cross product) counts."""
 
     def cross(a, b):
         return (np.conj(a) * b).imag
@@ -73,31 +121,55 @@ def _segments_intersect(p1, p2, q1, q2, eps):
     proper = (d1 * d2 < -eps) & (d3 * d4 < -eps)
 
     def on_segment(a, b, c, d):
-        # c lies on segment a-b (collinear within eps and inside the box).
         t = ((np.conj(b - a) * (c - a)).real) / np.maximum(np.abs(b - a) ** 2, 1e-300)
         return (np.abs(d) <= eps) & (t >= 0) & (t <= 1)
 
+    return proper | on_segment(q1, q2, p1, d1) | on_segment(q1, q2, p2, d2) \
+        | on_segment(p1, p2, q1, d3) | on_segment(p1, p2, q2, d4)
+
+
+def _segments_intersect(p1, p2, q1, q2, eps=None):
+    """Exact proper-or-touching intersection test of segments p and q (vectorised over q).
+
+    With ``eps`` (outline simplification keeps a margin) the tolerant test instead.
+    """
+    if eps is not None:
+        return _segments_near(p1, p2, q1, q2, eps)
+    d1 = orientation(q1, q2, p1)
+    d2 = orientation(q1, q2, p2)
+    d3 = orientation(p1, p2, q1)
+    d4 = orientation(p1, p2, q2)
+    proper = (d1 * d2 < 0) & (d3 * d4 < 0)
     touching = (
-        on_segment(q1, q2, p1, d1)
-        | on_segment(q1, q2, p2, d2)
-        | on_segment(p1, p2, q1, d3)
-        | on_segment(p1, p2, q2, d4)
+        ((d1 == 0) & _within_box(q1, q2, p1))
+        | ((d2 == 0) & _within_box(q1, q2, p2))
+        | ((d3 == 0) & _within_box(p1, p2, q1))
+        | ((d4 == 0) & _within_box(p1, p2, q2))
     )
     return proper | touching
 
 
 def find_self_intersection(polygon: np.ndarray):
-    """Return a pair of edge indices that cross, or ``None`` for a simple polygon."""
+    """Return a pair of edge indices that meet, or ``None`` for a simple polygon.
+
+    Exact: non-adjacent edges may not touch at all, adjacent ones may not fold
+    back onto each other.
+    """
     n = polygon.size
     a = polygon
     b = np.roll(polygon, -1)
-    eps = (polygon_scale(polygon) ** 2) * 1e-12
+    c = np.roll(polygon, -2)
+    # Adjacent edges i and i+1 overlap when the turn at b is a full reversal.
+    back = (orientation(a, b, c) == 0) & (((np.conj(b - a) * (c - b)).real) < 0)
+    if back.any():
+        i = int(np.argmax(back))
+        return i, (i + 1) % n
     for i in range(n):
         # Non-adjacent edges j > i; edge n-1 is adjacent to edge 0.
         j = np.arange(i + 2, n if i > 0 else n - 1)
         if j.size == 0:
             continue
-        hits = _segments_intersect(a[i], b[i], a[j], b[j], eps)
+        hits = _segments_intersect(a[i], b[i], a[j], b[j])
         if hits.any():
             return i, int(j[np.argmax(hits)])
     return None
@@ -152,6 +224,16 @@ class Cage:
         return internal
 
 
+def _thickness(vertices: np.ndarray) -> float:
+    """Extent of the vertices across their principal direction (0 when collinear)."""
+    xy = np.stack([vertices.real, vertices.imag], axis=1)
+    xy = xy - xy.mean(axis=0)
+    minor = np.linalg.svd(xy, full_matrices=False)[2][-1]
+    across = xy @ minor
+    exactly_flat = not orientation(vertices, np.roll(vertices, -1), np.roll(vertices, -2)).any()
+    return 0.0 if exactly_flat else float(np.ptp(across))
+
+
 def make_cage(cage) -> Cage:
     """Check a polygon and return it counter-clockwise with its column order.
 
@@ -178,6 +260,12 @@ def make_cage(cage) -> Cage:
             f"cage: {short.size} zero-length edge(s); vertices {i} and {(i + 1) % n} "
             f"coincide{closing}; remove the duplicate vertices"
         )
+    zero_area = ValueError(
+        "cage: the polygon has zero area (its vertices are collinear: a cage seen edge-on?); "
+        "the cage must enclose the shape"
+    )
+    if _thickness(vertices) <= EDGE_LENGTH_TOL * scale:
+        raise zero_area
     crossing = find_self_intersection(vertices)
     if crossing is not None:
         i, j = crossing
@@ -188,10 +276,7 @@ def make_cage(cage) -> Cage:
         )
     area = signed_area(vertices)
     if abs(area) <= AREA_TOL * scale * scale:
-        raise ValueError(
-            "cage: the polygon has zero area (its vertices are collinear); "
-            "the cage must enclose the shape"
-        )
+        raise zero_area
     if area > 0:
         return Cage(vertices, np.arange(n), False)
     # Clockwise: reverse internally; caller vertex k sits at internal n-1-k.
@@ -199,7 +284,8 @@ def make_cage(cage) -> Cage:
 
 
 def winding_numbers(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np.ndarray:
-    """Winding number of the polygon around each point (crossing-number test).
+    """Winding number of the polygon around each point (crossing-number test, exact
+    orientation).
 
     Points exactly on the boundary get an arbitrary answer here; callers that
     care use :func:`boundary_distance` as well.
@@ -212,7 +298,8 @@ def winding_numbers(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np
         p = z[start:start + chunk, None]
         upward = (a.imag <= p.imag) & (b.imag > p.imag)
         downward = (a.imag > p.imag) & (b.imag <= p.imag)
-        side = ((np.conj(b - a) * (p - a)).imag)
+        side, unsure = _float_orientation(a, b, p)
+        side = _settle(side, unsure & (upward | downward), a, b, p)
         out[start:start + chunk] = (
             np.sum(upward & (side > 0), axis=1) - np.sum(downward & (side < 0), axis=1)
         )
