@@ -42,6 +42,13 @@ class Deformer:
     are then multiplied as an ``(k, 2)`` real array.  ``offset`` is only set
     where the map is affine rather than linear in the targets (one control
     point: a pure translation; none: the identity).
+
+    ``row_sum`` says what the rows of the target columns sum to (1 for a
+    map of positions, 0 for its derivative; ``None``: unknown).  Where it
+    is known the product is taken relative to the targets' centre ``c``:
+    ``matrix @ (targets - c) + row_sum * c``, equal in exact arithmetic,
+    but a float32 matrix then keeps its digits however far from the origin
+    the cage sits; the result is complex128.
     """
 
     method: str
@@ -52,6 +59,7 @@ class Deformer:
     rest_derivatives: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     bind_seconds: float = 0.0
     params: dict = field(default_factory=dict)
+    row_sum: float | None = None
 
     @property
     def n_points(self) -> int:
@@ -90,25 +98,35 @@ class Deformer:
                 "derivatives: this deformer was bound without derivative_targets; "
                 "rebind with derivative_targets to constrain rotation and scale"
             )
-        return values.astype(self.matrix.dtype) if np.iscomplexobj(self.matrix) else values
+        return values
+
+    def product(self, values: np.ndarray) -> np.ndarray:
+        """``matrix @ values (+ offset)`` in complex128 for checked ``values`` (see ``row_sum``)."""
+        centre = 0j
+        if self.row_sum is not None and self.n_targets:
+            centre = values[:self.n_targets].mean()
+            values = values.copy()
+            values[:self.n_targets] -= centre
+        if np.iscomplexobj(self.matrix):
+            result = (self.matrix @ values.astype(self.matrix.dtype)).astype(np.complex128)
+        else:
+            xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
+            moved = (self.matrix @ xy).astype(np.float64)
+            result = moved[:, 0] + 1j * moved[:, 1]
+        if centre:
+            result += self.row_sum * centre
+        if self.offset is not None:
+            result += self.offset
+        return result
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
-        """Deformed points ``(m,)`` for target cage vertices or control positions.
+        """Deformed points ``(m,)`` (complex128) for target cage vertices or control positions.
 
         ``derivatives`` (P2P bound with ``derivative_targets``) are the
         target values of ``g'`` at the constrained control points,
         ``s * exp(i * theta)``; they default to 1 (no rotation, no scale).
         """
-        values = self.inputs(targets, derivatives)
-        if np.iscomplexobj(self.matrix):
-            result = self.matrix @ values
-        else:
-            xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
-            moved = self.matrix @ xy
-            result = moved[:, 0] + 1j * moved[:, 1]
-        if self.offset is not None:
-            result += self.offset
-        return result
+        return self.product(self.inputs(targets, derivatives))
 
 
 @dataclass
@@ -147,13 +165,21 @@ def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> Non
         )
 
 
+def _check_work_memory(need: int, limit: int, method: str, n: int) -> None:
+    """Refuse, before any work, a bind whose intermediates exceed the limit."""
+    if need > limit:
+        raise ValueError(
+            f"bind: {method} on a {n}-point cage needs about {need / 2**20:.0f} MiB while it "
+            f"binds, over the Memory Limit of {limit / 2**20:.0f} MiB; use a cage with fewer "
+            "points or raise the Memory Limit in the extension's preferences"
+        )
+
+
 def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
                         derivative: bool = False):
     """Fill ``out`` with ``C(z) @ right`` (``C'(z) @ right`` for the derivative), columns in
-    the caller's order; refuse points the winding puts outside (unless allowed)."""
-    tol = 0.0 if allow_outside else BOUNDARY_TOL * cage.scale
-    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative), caller_columns=True,
-                                   boundary_tol=tol)
+    the caller's order; refuse points outside the cage and its ``BOUNDARY_TOL`` band (unless allowed)."""
+    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative), caller_columns=True)
     if not allow_outside:
         outside = np.flatnonzero(winding < 0.5)
         if outside.size:
@@ -243,24 +269,29 @@ def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, d
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
-    return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices))
+    return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
 
 
 def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    from .szego import szego_correction
+    from .szego import szego_correction, work_bytes
 
     _no_params("szego", params, ("samples_per_edge",))
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
+    _check_work_memory(work_bytes(cage.n, params.get("samples_per_edge"))
+                       + z.size * cage.n * complex_dtype.itemsize, memory_limit, "Szegő", cage.n)
     M = szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
-    return Deformer("szego", matrix, cage.to_caller(cage.vertices))
+    return Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
 
 
 def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    from .p2p import p2p_correction
+    from .p2p import DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, p2p_correction, work_bytes
 
     _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
+    constraints = controls.size + _derivative_indices(params.get("derivative_targets"), controls.size).size
+    _check_work_memory(work_bytes(cage.n, constraints, params.get("samples_per_edge", DEFAULT_SAMPLES_PER_EDGE))
+                       + z.size * constraints * complex_dtype.itemsize, memory_limit, "P2P", cage.n)
     N = p2p_correction(cage, controls, internal_order=True, **params)
     p, k = controls.size, N.shape[1]
     _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
@@ -272,10 +303,10 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
         # adding the rest offset turns "everything onto the target" into a
         # translation (whose derivative is 1).
         rest_offset = np.ones(z.size) if derivative else z - controls.sum()
-        offset = rest_offset.astype(complex_dtype)
+        offset = rest_offset.astype(np.complex128)
     return Deformer(
         "p2p", matrix, controls, offset=offset, n_derivatives=k - p,
-        rest_derivatives=np.ones(k - p, complex),
+        rest_derivatives=np.ones(k - p, complex), row_sum=float(not derivative),
     )
 
 
@@ -295,8 +326,8 @@ def _bind_mls(kind):
         weights = mls(controls, z, kind=kind, **params)
         dtype = real_dtype if kind == "affine" else complex_dtype
         # One control: its coordinate is the constant 1; the rest offset makes it a translation.
-        offset = (z - controls[0]).astype(complex_dtype) if controls.size == 1 else None
-        return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset)
+        offset = (z - controls[0]) if controls.size == 1 else None
+        return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset, row_sum=1.0)
 
     return build
 
@@ -318,7 +349,7 @@ def _bind_real(name):
             _no_params(name, params, ("resolution",))
             weights = harmonic(cage, z, **params)
         # The baselines return caller order already (they take the Cage).
-        return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices))
+        return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices), row_sum=1.0)
 
     return build
 

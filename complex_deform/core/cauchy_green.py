@@ -8,8 +8,13 @@ edge's log term is ``L_e = Log((b - z) / (a - z))``; the edge adds
 principal log of the *ratio* is right inside and outside the cage, since the
 angle an edge subtends lies in (-pi, pi).
 
-Points on the boundary get the limit from inside: on an edge's interior its
-angle becomes ``+pi``; at a vertex the two adjacent edges' terms are
+Points on the boundary get the limit from inside.  One policy decides who is
+on it: a point within ``geometry.BOUNDARY_TOL`` times the cage size of an
+edge.  Such a point that the angle sum puts outside gets the inside branch
+continued across its nearest edge (that edge's angle plus ``2 pi``), so its
+angles total ``2 pi`` and it keeps constant and linear precision exactly;
+boundary samples (Szegő, P2P) name their edge and get that branch by
+construction.  Exactly at a vertex the two adjacent edges' terms are
 replaced by their joint limit ``log|A_next / A_prev| + i (2 pi - theta)``,
 ``theta`` the interior angle.  Points outside get the value of the same
 Cauchy integral, which is holomorphic there but not barycentric (its
@@ -23,50 +28,87 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .geometry import Cage, as_points, boundary_projection, make_cage
+from .geometry import BOUNDARY_TOL, Cage, as_points, make_cage, project_onto_segments
 
 TWO_PI_I = 2j * np.pi
-# A point this close to a vertex (relative to the cage size) is at the vertex.
-VERTEX_TOL = 1e-13
-# A point whose edge angle is within this of +-pi is on the edge.
-ANGLE_TOL = 1e-12
 # Rows per chunk: keeps each complex128 temporary near 16 MB for n = 272.
 CHUNK_ENTRIES = 1 << 20
 
 
-def _edge_logs(cage: Cage, z: np.ndarray):
+def _raw_angles(cage: Cage, z: np.ndarray):
+    """``z_j - z`` over the closed vertex list, their log moduli, and each edge's angle."""
+    closed = np.append(cage.vertices, cage.vertices[0])
+    B_closed = closed[None, :] - z[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_abs = np.log(np.abs(B_closed))
+        prod = B_closed[:, 1:] * np.conj(B_closed[:, :-1])
+        angle = np.arctan2(prod.imag, prod.real)
+    return B_closed, log_abs, angle
+
+
+def _on_the_boundary(cage: Cage, z: np.ndarray, rows: np.ndarray):
+    """Of ``z[rows]``, those within ``BOUNDARY_TOL`` of an edge: their rows, nearest
+    edge, and foot point on it (``a + t (b - a)``, on that edge by construction)."""
+    a, b = cage.vertices[None, :], np.roll(cage.vertices, -1)[None, :]
+    found = [(rows[:0], rows[:0], z[:0])]
+    for start in range(0, rows.size, 4096):
+        chunk = rows[start:start + 4096]
+        _, foot = project_onto_segments(z[chunk, None], a, b)
+        gap = np.abs(z[chunk, None] - foot)
+        nearest = gap.argmin(axis=1)
+        pick = np.arange(chunk.size), nearest
+        near = gap[pick] <= BOUNDARY_TOL * cage.scale
+        found.append((chunk[near], nearest[near], foot[pick][near]))
+    return (np.concatenate(parts) for parts in zip(*found))
+
+
+def _edge_logs(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
     """Per-point, per-edge quantities for a chunk of points.
 
     Returns ``B`` (``z_j - z``), ``B_next`` (``z_{j+1} - z``), ``L`` (edge
     log terms, boundary-patched), the winding number of each point, and
-    ``(rows, vertex)`` of the points that sit at a vertex (their two
-    adjacent ``L`` are zeroed).  Written to touch each ``(m, n)`` array as
-    few times as possible: this is the whole cost of a bind.
+    ``(rows, vertex)`` of the points that sit exactly on a vertex (their two
+    adjacent ``L`` are zeroed).
+
+    ``edge`` says that point ``k`` lies on edge ``edge[k]`` by construction
+    (boundary samples): that edge's angle is then the one that makes the
+    total ``2 pi``, the limit from inside, with no floating-point test.
+    Without it, points the angle sum puts outside but within
+    ``BOUNDARY_TOL`` of the boundary are moved to their foot point on the
+    nearest edge and evaluated the same way.  Written to touch each
+    ``(m, n)`` array as few times as possible: this is the whole cost of a
+    bind.
     """
-    closed = np.append(cage.vertices, cage.vertices[0])
-    B_closed = closed[None, :] - z[:, None]
+    if edge is not None:
+        B_closed, log_abs, angle = _sample_logs(cage, z, edge)
+        winding = np.ones(z.size)
+    else:
+        B_closed, log_abs, angle = _raw_angles(cage, z)
+        winding = angle.sum(axis=1) / (2 * np.pi)
+        vertex_rows = np.isneginf(log_abs).any(axis=1)
+        rows, nearest, foot = _on_the_boundary(cage, z, np.flatnonzero((winding < 0.5) & ~vertex_rows))
+        if rows.size:
+            B_closed[rows], log_abs[rows], angle[rows] = _sample_logs(cage, foot, nearest)
+            winding[rows] = 1.0
+        winding[vertex_rows] = 1.0  # exactly at a vertex: the joint limit below
     B, B_next = B_closed[:, :-1], B_closed[:, 1:]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        log_abs = np.log(np.abs(B_closed))
-        prod = B_next * np.conj(B)
-        angle = np.arctan2(prod.imag, prod.real)
-    del prod
-    # On an edge's interior the angle is +-pi; the limit from inside (left of
-    # a -> b) is +pi, so only -pi needs mending.
-    on_edge = angle < ANGLE_TOL - np.pi
-    if on_edge.any():
-        angle[on_edge] = np.pi
     L = np.empty(B.shape, dtype=np.complex128)
     np.subtract(log_abs[:, 1:], log_abs[:, :-1], out=L.real)
     L.imag = angle
-    winding = angle.sum(axis=1) / (2 * np.pi)
     rows = vertex = np.zeros(0, dtype=np.intp)
-    if z.size and log_abs.min() <= np.log(VERTEX_TOL * cage.scale):
-        rows, vertex = np.nonzero(np.abs(B) <= VERTEX_TOL * cage.scale)
+    if z.size and np.isneginf(log_abs.min()):
+        rows, vertex = np.nonzero(B == 0)
         L[rows, vertex] = 0.0
         L[rows, vertex - 1] = 0.0
-        winding[rows] = 1.0
     return B, B_next, L, winding, rows, vertex
+
+
+def _sample_logs(cage: Cage, z: np.ndarray, edge: np.ndarray):
+    """``_raw_angles`` of points on ``edge`` by construction, with the inside branch."""
+    B_closed, log_abs, angle = _raw_angles(cage, z)
+    winding = angle.sum(axis=1) / (2 * np.pi)
+    angle[np.arange(z.size), edge] += 2 * np.pi * (1.0 - winding)
+    return B_closed, log_abs, angle
 
 
 def _vertex_limits(cage: Cage, vertex: np.ndarray) -> np.ndarray:
@@ -79,9 +121,9 @@ def _vertex_limits(cage: Cage, vertex: np.ndarray) -> np.ndarray:
     return np.log(np.abs(A[vertex] / A[vertex - 1])) + 1j * (2 * np.pi - theta)
 
 
-def _coordinates_chunk(cage: Cage, z: np.ndarray):
-    """Cauchy–Green rows (internal vertex order) and winding numbers."""
-    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
+def _coordinates_chunk(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
+    """Cauchy–Green rows (internal vertex order) and winding numbers (``edge``: see _edge_logs)."""
+    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z, edge)
     L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
     C = B_next * L
     to_next = np.multiply(B, L, out=L)  # edge e's share of vertex e+1, negated
@@ -92,15 +134,16 @@ def _coordinates_chunk(cage: Cage, z: np.ndarray):
     return C, winding
 
 
-def _derivative_chunk(cage: Cage, z: np.ndarray, order: int):
+def _derivative_chunk(cage: Cage, z: np.ndarray, order: int, edge: np.ndarray | None = None):
     """Derivative coordinates (internal vertex order) and winding numbers."""
-    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
-    if rows.size:
-        at = z[rows[0]]
+    near = np.abs(cage.vertices[None, :] - z[:, None]) <= BOUNDARY_TOL * cage.scale
+    if near.any():
+        at = z[np.nonzero(near)[0][0]]
         raise ValueError(
             f"derivative coordinates are singular at cage vertices: a point at "
             f"({at.real:.6g}, {at.imag:.6g}) sits on a cage vertex; move it off the vertex"
         )
+    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z, edge)
     if order == 1:
         per_edge = L / cage.edges[None, :]
     else:
@@ -135,41 +178,28 @@ def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray):
 
 
 def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray,
-                      order: int = 0, caller_columns: bool = False, boundary_tol: float = 0.0) -> np.ndarray:
+                      order: int = 0, caller_columns: bool = False) -> np.ndarray:
     """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``); ``order`` 1 or 2 uses
-    the derivative coordinates instead.  Returns each point's winding number.
+    the derivative coordinates instead.  Returns each point's winding number
+    (1 inside and on the boundary by the ``BOUNDARY_TOL`` policy, 0 outside).
 
     ``caller_columns`` puts the columns of ``C`` in the caller's vertex order
     chunk by chunk (no reordered copy of the whole matrix; with ``right`` the
-    caller orders ``right``).  Points outside the cage but within
-    ``boundary_tol`` of its boundary are moved onto it first, so that a mesh
-    vertex a rounding error outside gets the boundary value, as it would
-    inside.
+    caller orders ``right``).
     """
     columns = cage.order if caller_columns and right is None and cage.was_clockwise else None
-
-    def evaluate(points):
-        if order:
-            C, winding = _derivative_chunk(cage, points, order)
-        else:
-            C, winding = _coordinates_chunk(cage, points)
-        if columns is not None:
-            C = C[:, columns]
-        return (C if right is None else C @ right), winding
-
     winding = np.empty(z.size)
 
     def work(points, rows):
-        result, winding[rows] = evaluate(points)
-        return result
+        if order:
+            C, winding[rows] = _derivative_chunk(cage, points, order)
+        else:
+            C, winding[rows] = _coordinates_chunk(cage, points)
+        if columns is not None:
+            C = C[:, columns]
+        return C if right is None else C @ right
 
     map_chunks(cage, z, work, out)
-    outside = np.flatnonzero(winding < 0.5) if boundary_tol > 0 else ()
-    if len(outside):
-        distance, nearest = boundary_projection(cage.vertices, z[outside])
-        rows = outside[distance <= boundary_tol]
-        if rows.size:
-            out[rows], winding[rows] = evaluate(nearest[distance <= boundary_tol])
     return winding
 
 

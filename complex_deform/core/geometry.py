@@ -213,6 +213,16 @@ class Cage:
         """The cage's characteristic length, sqrt(area), used to make parameters scale-free."""
         return float(np.sqrt(self.area))
 
+    @property
+    def centre(self) -> complex:
+        """Bounding-box centre: where values are stored relative to, so float32 keeps its digits."""
+        v = self.vertices
+        return complex(0.5 * (v.real.min() + v.real.max()), 0.5 * (v.imag.min() + v.imag.max()))
+
+    def centred(self) -> "Cage":
+        """The same cage moved so that its centre is the origin (coordinates are unchanged)."""
+        return Cage(self.vertices - self.centre, self.order, self.was_clockwise)
+
     def to_caller(self, columns: np.ndarray) -> np.ndarray:
         """Reorder the last axis from internal (counter-clockwise) to caller order."""
         return columns[..., self.order]

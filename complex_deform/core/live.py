@@ -45,19 +45,17 @@ class LiveDeformer:
         if self._inputs is not None:
             changed = np.flatnonzero(inputs != self._inputs)
             if changed.size == 0:
-                return self._result.astype(matrix.dtype)
+                return self._result.copy()
             if changed.size <= self.max_changed and self.partial_updates < self.resync_every:
                 delta = inputs[changed] - self._inputs[changed]
                 self._result += matrix[:, changed] @ delta
                 self._inputs = inputs
                 self.partial_updates += 1
-                return self._result.astype(matrix.dtype)
-        self._result = (matrix @ inputs).astype(np.complex128)  # the wrapped deform, inputs checked once
-        if self.deformer.offset is not None:
-            self._result += self.deformer.offset
+                return self._result.copy()
+        self._result = self.deformer.product(inputs)  # the wrapped deform, inputs checked once
         self._inputs = inputs
         self.partial_updates = 0
-        return self._result.astype(matrix.dtype)
+        return self._result.copy()
 
 
 def live(deformer: Deformer):

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green import _coordinates_chunk, _derivative_chunk
-from .geometry import as_points, check_distinct, check_inside, make_cage
-from .sampling import boundary_samples
-from .szego import least_squares
+from .cauchy_green import CHUNK_ENTRIES, _coordinates_chunk, _derivative_chunk
+from .geometry import Cage, as_points, check_distinct, check_inside, make_cage
+from .sampling import boundary_samples, samples_count
+from .szego import QR_ENTRIES, _add_gram, exact_on, gram_solve, least_squares
 
 DEFAULT_SMOOTHNESS = 3e-5
 DEFAULT_SAMPLES_PER_EDGE = 4
@@ -59,11 +59,30 @@ def _positive_number(value, name: str, allow_zero: bool = False) -> float:
     return number
 
 
-def _smoothness_rows(cage, samples_per_edge: int) -> np.ndarray:
-    """``W^1/2 D``: second-derivative coordinates at boundary quadrature nodes."""
-    samples = boundary_samples(cage, samples_per_edge)
-    D, _ = _derivative_chunk(cage, samples.points, order=2)
+def _smoothness_rows(cage, samples_per_edge: int, edges=slice(None)) -> np.ndarray:
+    """``W^1/2 D``: second-derivative coordinates at boundary quadrature nodes (on their
+    edges by construction)."""
+    samples = boundary_samples(cage, samples_per_edge, edges)
+    D, _ = _derivative_chunk(cage, samples.points, order=2, edge=samples.edge)
     return np.sqrt(samples.weights)[:, None] * D
+
+
+def _smoothness_gram(cage: Cage, samples_per_edge: int) -> np.ndarray:
+    """``D* W D`` streamed over blocks of edges (lower triangle), never the whole ``D``."""
+    n = cage.n
+    G = np.zeros((n, n), dtype=np.complex128, order="F")
+    step = max(1, CHUNK_ENTRIES // (samples_per_edge * n))
+    for start in range(0, n, step):
+        _add_gram(G, _smoothness_rows(cage, samples_per_edge, slice(start, start + step)))
+    return G
+
+
+def work_bytes(n: int, constraints: int, samples_per_edge: int = DEFAULT_SAMPLES_PER_EDGE) -> int:
+    """Peak bytes of the correction's intermediates for an ``n``-vertex cage."""
+    k = samples_count(samples_per_edge)
+    if n * k * n <= QR_ENTRIES:
+        return 4 * 16 * (n * k + constraints) * (n + constraints) + 2 * 16 * n * n
+    return 4 * 16 * (n + constraints) ** 2 + 6 * 16 * CHUNK_ENTRIES  # Gram, system, its LU; blocks
 
 
 def _pinned_solution(E: np.ndarray, S: np.ndarray) -> np.ndarray:
@@ -106,6 +125,7 @@ def p2p_correction(
     check_inside(cage, controls, "control_points")
     smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
     derivative_weight = _positive_number(derivative_weight, "derivative_weight")
+    samples_per_edge = samples_count(samples_per_edge)
     p = controls.size
     index = _derivative_indices(derivative_targets, p)
     n = cage.n
@@ -113,17 +133,24 @@ def p2p_correction(
         N = np.ones((n, p), dtype=np.complex128)
         return N if internal_order else N[cage.order]
 
+    # The coordinates only see differences: centred, a cage far from the origin loses no digits.
+    centre = cage.centre
+    cage, controls = cage.centred(), controls - centre
     position_rows, _ = _coordinates_chunk(cage, controls)
     derivative_rows, _ = _derivative_chunk(cage, controls[index], order=1)
-    smooth = _smoothness_rows(cage, samples_per_edge)
+    q = index.size
+    streamed = n * samples_per_edge * n > QR_ENTRIES
     if exact:
         constraints = np.vstack([position_rows, derivative_rows])
         if constraints.shape[0] > n:
             raise ValueError(
                 f"exact pins: {constraints.shape[0]} constraints but only {n} cage "
-                "vertices; use fewer controls, a finer cage or turn exact pins off"
+                "vertices; use fewer controls, a finer cage or turn Exact Pins off"
             )
-        N = _pinned_solution(constraints, smooth)
+        if streamed:
+            N = _pinned_gram(constraints, _smoothness_gram(cage, samples_per_edge))
+        else:
+            N = _pinned_solution(constraints, _smoothness_rows(cage, samples_per_edge))
     else:
         if smoothness <= 0:
             raise ValueError(
@@ -131,13 +158,41 @@ def p2p_correction(
                 "use exact=True to interpolate the control points exactly"
             )
         length = cage.length
-        A = np.vstack([
-            position_rows,
-            derivative_weight * length * derivative_rows,
-            smoothness * length ** 1.5 * smooth,
-        ])
-        rhs = np.zeros((A.shape[0], p + index.size), dtype=np.complex128)
-        rhs[:p, :p] = np.eye(p)
-        rhs[p:p + index.size, p:] = derivative_weight * length * np.eye(index.size)
-        N = least_squares(A, rhs)
+        mu, lam = derivative_weight * length, smoothness * length ** 1.5
+        if streamed:
+            G = lam ** 2 * _smoothness_gram(cage, samples_per_edge)
+            G += np.tril(position_rows.conj().T @ position_rows)
+            G += np.tril(mu ** 2 * (derivative_rows.conj().T @ derivative_rows))
+            rhs = np.hstack([position_rows.conj().T, mu ** 2 * derivative_rows.conj().T])
+            N = gram_solve(G, rhs)
+            # Constants and the identity map cost no smoothness and meet every position target.
+            moved = np.stack([np.ones(p, complex), controls], axis=1)
+            still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)
+            N[:, :p] = exact_on(N[:, :p], moved, still)
+        else:
+            A = np.vstack([position_rows, mu * derivative_rows, lam * _smoothness_rows(cage, samples_per_edge)])
+            rhs = np.zeros((A.shape[0], p + q), dtype=np.complex128)
+            rhs[:p, :p] = np.eye(p)
+            rhs[p:p + q, p:] = mu * np.eye(q)
+            N = least_squares(A, rhs)
     return N if internal_order else N[cage.order]
+
+
+def _pinned_gram(E: np.ndarray, G: np.ndarray) -> np.ndarray:
+    """``N`` with ``E N = I`` minimising ``N* G N`` (``G``'s lower triangle filled): the
+    equilibrated KKT system, with one step of refinement on its true residual."""
+    c, n = E.shape
+    kkt = np.zeros((n + c, n + c), dtype=np.complex128)
+    kkt[:n, :n] = np.tril(G) + np.tril(G, -1).conj().T
+    kkt[:n, n:] = E.conj().T
+    kkt[n:, :n] = E
+    scale = np.ones(n + c)
+    scale[:n] = 1.0 / np.sqrt(np.maximum(kkt.diagonal()[:n].real, np.abs(E).max(axis=0) ** 2))
+    scale[n:] = 1.0 / np.abs(E * scale[None, :n]).max(axis=1)
+    kkt *= scale[:, None]
+    kkt *= scale[None, :]
+    rhs = np.zeros((n + c, c), dtype=np.complex128)
+    rhs[n:] = scale[n:, None] * np.eye(c)
+    x = np.linalg.solve(kkt, rhs)
+    x += np.linalg.solve(kkt, rhs - kkt @ x)
+    return (scale[:, None] * x)[:n]

@@ -1,7 +1,10 @@
 """Arc-length quadrature on a polygon's boundary (Gauss–Legendre per edge).
 
 Gauss–Legendre nodes never fall on a vertex, which matters for the second
-derivative coordinates: they are singular there.
+derivative coordinates: they are singular there.  Every sample knows its
+edge and parameter, so the coordinates evaluate it on that edge by
+construction (``cauchy_green._edge_logs(..., edge)``), never by testing a
+rounded point against the line.
 """
 
 from __future__ import annotations
@@ -17,25 +20,39 @@ from .geometry import Cage
 class BoundarySamples:
     points: np.ndarray  # (K,) complex sample points on the edges
     weights: np.ndarray  # (K,) arc-length quadrature weights
-    H: np.ndarray  # (K, n) sampling matrix: piecewise-linear f(points) = H @ f_vertices
+    edge: np.ndarray  # (K,) the edge each sample lies on (edge e runs from vertex e to e+1)
+    t: np.ndarray  # (K,) its parameter on that edge, in (0, 1)
+    n: int  # the cage's vertex count
+
+    @property
+    def H(self) -> np.ndarray:
+        """(K, n) sampling matrix: piecewise-linear ``f(points) = H @ f_vertices`` (dense)."""
+        n = self.n
+        H = np.zeros((self.edge.size, n))
+        rows = np.arange(self.edge.size)
+        H[rows, self.edge] = 1.0 - self.t
+        H[rows, (self.edge + 1) % n] = self.t
+        return H
 
 
-def boundary_samples(cage: Cage, samples_per_edge: int) -> BoundarySamples:
-    """Gauss–Legendre samples of every edge, in the cage's internal order."""
-    k = int(samples_per_edge)
+def samples_count(samples_per_edge) -> int:
+    try:
+        k = int(samples_per_edge)
+    except (TypeError, ValueError):
+        k = -1
     if k < 1 or k != samples_per_edge:
         raise ValueError(f"samples_per_edge must be a positive whole number, got {samples_per_edge!r}")
+    return k
+
+
+def boundary_samples(cage: Cage, samples_per_edge: int, edges: slice = slice(None)) -> BoundarySamples:
+    """Gauss–Legendre samples of every edge (or of ``edges``), in the cage's internal order."""
+    k = samples_count(samples_per_edge)
     nodes, node_weights = np.polynomial.legendre.leggauss(k)
     t = 0.5 * (nodes + 1.0)  # on (0, 1)
-    n = cage.n
-    start = cage.vertices[:, None]
-    edge = cage.edges[:, None]
+    index = np.arange(cage.n)[edges]
+    start = cage.vertices[index, None]
+    edge = cage.edges[index, None]
     points = (start + t[None, :] * edge).ravel()
     weights = (np.abs(edge) * 0.5 * node_weights[None, :]).ravel()
-    rows = np.arange(n * k)
-    edge_index = np.repeat(np.arange(n), k)
-    tt = np.tile(t, n)
-    H = np.zeros((n * k, n))
-    H[rows, edge_index] = 1.0 - tt
-    H[rows, (edge_index + 1) % n] = tt
-    return BoundarySamples(points, weights, H)
+    return BoundarySamples(points, weights, np.repeat(index, k), np.tile(t, index.size), cage.n)

@@ -2,40 +2,136 @@
 fit the target polygon best in the arc-length L2 sense.
 
 ``M`` solves ``min_u sum_k w_k |C(s_k) u - H F|^2`` for every target ``F``
-at once: ``M = (W^1/2 C)^+ W^1/2 H``.  It is computed by QR of the weighted
-matrix, never through ``C* C``, whose condition number is the square.
+at once: ``M = (W^1/2 C)^+ W^1/2 H``.  The samples ``s_k`` lie on their
+edges by construction (the inside branch, rows summing to 1), and the cage
+is centred first so that a cage far from the origin loses no digits.
+
+Small problems are solved by QR of the weighted matrix, never through
+``C* C``, whose condition number is the square.  Large ones (more than
+``QR_ENTRIES`` sample entries) never hold the sample matrix: they stream
+blocks of edges into the equilibrated Gram matrix and ``C* W H`` (``H`` has
+two entries a row, so that product is cheap), and then restore the two
+exact properties the true ``M`` has, ``M 1 = 1`` and ``M z = z``, which
+removes the squared-condition error along them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green import _coordinates_chunk
-from .geometry import make_cage
-from .sampling import boundary_samples
+from .cauchy_green import CHUNK_ENTRIES, _coordinates_chunk
+from .geometry import Cage, make_cage
+from .sampling import boundary_samples, samples_count
 
 DEFAULT_SAMPLES_PER_EDGE = 8
+# Large cages: fewer nodes per edge, about this many samples in all (never fewer than 2 per edge).
+LARGE_CAGE_SAMPLES = 4096
+# Up to this many sample-matrix entries (16 MB complex) the QR route is used.
+QR_ENTRIES = 1 << 20
+
+
+def default_samples_per_edge(n: int) -> int:
+    """8 Gauss nodes per edge, fewer on large cages (the fit needs about 2 per vertex, the cost grows with the count)."""
+    return int(np.clip(LARGE_CAGE_SAMPLES // max(n, 1), 2, DEFAULT_SAMPLES_PER_EDGE))
 
 
 def least_squares(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A^+ B`` for a tall, full-column-rank ``A`` by reduced QR."""
-    Q, R = np.linalg.qr(A)
-    return np.linalg.solve(R, Q.conj().T @ B)
+    """``A^+ B`` for a tall, full-column-rank ``A`` by Householder QR.
+
+    The triangular factor of ``[A | B]`` holds ``R`` and ``Q* B`` side by
+    side, so ``Q`` is never formed (that costs more than the factorisation).
+    """
+    n = A.shape[1]
+    R = np.linalg.qr(np.hstack([A, B.astype(A.dtype, copy=False)]), mode="r")
+    return np.linalg.solve(R[:n, :n], R[:n, n:])
 
 
-def szego_correction(cage, samples_per_edge: int = DEFAULT_SAMPLES_PER_EDGE,
-                     internal_order: bool = False) -> np.ndarray:
+def work_bytes(n: int, samples_per_edge=None) -> int:
+    """Peak bytes of the correction's intermediates for an ``n``-vertex cage."""
+    k = default_samples_per_edge(n) if samples_per_edge is None else samples_count(samples_per_edge)
+    entries = n * k * n
+    if entries <= QR_ENTRIES:
+        return 5 * 16 * entries  # A, the weighted H, [A | H] and its QR workspace
+    return 5 * 16 * n * n + 6 * 16 * CHUNK_ENTRIES  # Gram, its Hermitian copy and LU, C* W H, M; block temporaries
+
+
+def _edge_blocks(cage: Cage, k: int):
+    """Slices of edges whose samples make blocks of about ``CHUNK_ENTRIES`` entries."""
+    step = max(1, CHUNK_ENTRIES // (k * cage.n))
+    return [slice(s, min(s + step, cage.n)) for s in range(0, cage.n, step)]
+
+
+def _weighted_rows(cage: Cage, k: int, edges=slice(None)):
+    samples = boundary_samples(cage, k, edges)
+    C, _ = _coordinates_chunk(cage, samples.points, samples.edge)
+    root_w = np.sqrt(samples.weights)
+    return samples, root_w[:, None] * C, root_w
+
+
+def _exact_qr(cage: Cage, k: int) -> np.ndarray:
+    samples, A, root_w = _weighted_rows(cage, k)
+    return least_squares(A, root_w[:, None] * samples.H)
+
+
+def _add_gram(G: np.ndarray, A: np.ndarray) -> None:
+    """``G += A* A`` (only the lower triangle is kept up to date when SciPy's ``zherk`` is there)."""
+    try:
+        from scipy.linalg.blas import zherk
+    except ImportError:
+        G += A.conj().T @ A
+        return
+    zherk(1.0, A, beta=1.0, c=G, trans=2, lower=1, overwrite_c=1)
+
+
+def gram_solve(G: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``G^-1 rhs`` for a Hermitian positive definite ``G`` whose lower triangle is filled,
+    equilibrated first (columns of very different lengths: short edges)."""
+    G = np.tril(G) + np.tril(G, -1).conj().T
+    scale = 1.0 / np.sqrt(G.diagonal().real)
+    G *= scale[:, None]
+    G *= scale[None, :]
+    return scale[:, None] * np.linalg.solve(G, scale[:, None] * rhs)
+
+
+def exact_on(M: np.ndarray, V: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``M`` corrected, by the least change, so that ``M V = W`` (exact properties of the true ``M``)."""
+    M += (W - M @ V) @ np.linalg.solve(V.conj().T @ V, V.conj().T)
+    return M
+
+
+def _streamed(cage: Cage, k: int) -> np.ndarray:
+    n = cage.n
+    G = np.zeros((n, n), dtype=np.complex128, order="F")
+    CWH = np.zeros((n, n), dtype=np.complex128)  # rows: coordinates, columns: vertices of H
+    for edges in _edge_blocks(cage, k):
+        samples, A, root_w = _weighted_rows(cage, k, edges)
+        _add_gram(G, A)
+        # H's two entries a row: (1 - t) on the edge's start, t on its end.
+        per_edge = A.conj().reshape(-1, k, n) * root_w.reshape(-1, k, 1)
+        t = samples.t.reshape(-1, k, 1)
+        start = np.arange(n)[edges]
+        CWH[:, start] += ((1.0 - t) * per_edge).sum(axis=1).T
+        CWH[:, (start + 1) % n] += (t * per_edge).sum(axis=1).T
+        del A, per_edge
+    M = gram_solve(G, CWH)
+    del G, CWH
+    # The true M has M 1 = 1 and M z = z; the Gram route loses them first.
+    V = np.stack([np.ones(n, complex), cage.vertices], axis=1)
+    return exact_on(M, V, V)
+
+
+def szego_correction(cage, samples_per_edge=None, internal_order: bool = False) -> np.ndarray:
     """The ``(n, n)`` Szegő correction matrix ``M``.
 
     ``cauchy_green(cage, z) @ M`` are the Szegő coordinates; rows and columns
     follow the caller's vertex order (``internal_order=True`` keeps the
-    counter-clockwise order used inside the core).
+    counter-clockwise order used inside the core).  ``samples_per_edge``
+    defaults to 8 Gauss nodes per edge, fewer on cages of more than 512 points.
     """
     cage = make_cage(cage)
-    samples = boundary_samples(cage, samples_per_edge)
-    C, _ = _coordinates_chunk(cage, samples.points)
-    root_w = np.sqrt(samples.weights)[:, None]
-    M = least_squares(root_w * C, root_w * samples.H)
+    k = default_samples_per_edge(cage.n) if samples_per_edge is None else samples_count(samples_per_edge)
+    centred = cage.centred()
+    M = _exact_qr(centred, k) if cage.n * k * cage.n <= QR_ENTRIES else _streamed(centred, k)
     if internal_order:
         return M
     return M[cage.order][:, cage.order]

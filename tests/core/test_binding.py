@@ -38,9 +38,12 @@ def test_a_similarity_of_the_targets_moves_the_points_by_it(method):
 
 def test_complex64_storage_matches_complex128_to_float32_precision():
     targets = CAGE * np.exp(0.1j * CAGE.real) + 0.05
-    single = bind("cauchy_green", CAGE, POINTS).deform(targets)
-    double = bind("cauchy_green", CAGE, POINTS, dtype=np.complex128).deform(targets)
-    assert single.dtype == np.complex64 and double.dtype == np.complex128
+    single_deformer = bind("cauchy_green", CAGE, POINTS)
+    double_deformer = bind("cauchy_green", CAGE, POINTS, dtype=np.complex128)
+    assert single_deformer.matrix.dtype == np.complex64 and double_deformer.matrix.dtype == np.complex128
+    single, double = single_deformer.deform(targets), double_deformer.deform(targets)
+    # The result is complex128 either way: a complex64 one could not hold positions far from the origin.
+    assert single.dtype == double.dtype == np.complex128
     assert np.abs(single - double).max() < 1e-5 * np.abs(targets).max()
 
 
