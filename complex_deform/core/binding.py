@@ -29,6 +29,8 @@ CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
 METHODS = CAGE_METHODS + CONTROL_METHODS
 DERIVATIVE_METHODS = ("cauchy_green", "szego", "p2p")
 
+# complex64 storage is refused where its rounding alone could move a point this far (of the size).
+STORAGE_TOL = 1e-6
 # The largest matrix a bind may store unless the caller raises the limit.
 DEFAULT_MEMORY_LIMIT = 1 << 30
 
@@ -165,6 +167,16 @@ def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> Non
         )
 
 
+def _narrowed(matrix: np.ndarray, dtype, centred_rest: np.ndarray, scale: float) -> np.ndarray:
+    """``matrix`` as ``dtype``, unless float32 rounding of its entries could move a point by more
+    than ``STORAGE_TOL`` of ``scale`` at rest (large cancelling coefficients: exact pins on thin
+    cages); then it stays complex128, whose memory the limit was checked for."""
+    if dtype == matrix.dtype:
+        return matrix
+    bound = np.finfo(np.float32).eps * float((np.abs(matrix) @ np.abs(centred_rest)).max(initial=0.0))
+    return matrix if bound > STORAGE_TOL * scale else matrix.astype(dtype)
+
+
 def _check_work_memory(need: int, limit: int, method: str, n: int) -> None:
     """Refuse, before any work, a bind whose intermediates exceed the limit."""
     if need > limit:
@@ -294,9 +306,11 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
                        + z.size * constraints * complex_dtype.itemsize, memory_limit, "P2P", cage.n)
     N = p2p_correction(cage, controls, internal_order=True, **params)
     p, k = controls.size, N.shape[1]
-    _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
-    matrix = np.empty((z.size, k), dtype=complex_dtype)
+    _check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
+    matrix = np.empty((z.size, k), dtype=np.complex128)
     _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
+    matrix = _narrowed(matrix, complex_dtype, np.append(controls, np.ones(k - p)) - controls.mean(),
+                       cage.scale if not derivative else 1.0)
     offset = None
     if k <= 1 and p == k:
         # No control: the identity; one: its coordinate is the constant 1, so

@@ -187,7 +187,7 @@ def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: 
     chunk by chunk (no reordered copy of the whole matrix; with ``right`` the
     caller orders ``right``).
     """
-    columns = cage.order if caller_columns and right is None and cage.was_clockwise else None
+    columns = cage.order if caller_columns and right is None and cage.reordered else None
     winding = np.empty(z.size)
 
     def work(points, rows):

@@ -179,8 +179,9 @@ def find_self_intersection(polygon: np.ndarray):
 class Cage:
     """A checked simple polygon, held counter-clockwise.
 
-    ``vertices`` are counter-clockwise; ``order`` maps them back to the
-    caller's vertex order: caller column ``k`` is internal column ``order[k]``.
+    ``vertices`` are counter-clockwise from the lowest-leftmost one; ``order`` maps
+    them back to the caller's vertex order: caller column ``k`` is internal column
+    ``order[k]``.
     """
 
     vertices: np.ndarray
@@ -190,6 +191,11 @@ class Cage:
     @property
     def n(self) -> int:
         return self.vertices.size
+
+    @property
+    def reordered(self) -> bool:
+        """Whether the internal vertex order differs from the caller's."""
+        return bool(np.any(self.order != np.arange(self.n)))
 
     @property
     def scale(self) -> float:
@@ -287,10 +293,15 @@ def make_cage(cage) -> Cage:
     area = signed_area(vertices)
     if abs(area) <= AREA_TOL * scale * scale:
         raise zero_area
-    if area > 0:
-        return Cage(vertices, np.arange(n), False)
-    # Clockwise: reverse internally; caller vertex k sits at internal n-1-k.
-    return Cage(vertices[::-1].copy(), np.arange(n)[::-1].copy(), True)
+    # Internally counter-clockwise, starting at the lowest-leftmost vertex: the same
+    # polygon given clockwise or cyclically shifted is then the very same computation.
+    clockwise = area < 0
+    at = np.arange(n)[::-1] if clockwise else np.arange(n)  # caller index of each ccw position
+    start = int(np.lexsort((vertices[at].imag, vertices[at].real))[0])
+    at = np.roll(at, -start)
+    order = np.empty(n, dtype=np.intp)
+    order[at] = np.arange(n)
+    return Cage(vertices[at].copy(), order, clockwise)
 
 
 def winding_numbers(polygon: np.ndarray, z: np.ndarray, chunk: int = 4096) -> np.ndarray:
