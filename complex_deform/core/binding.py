@@ -309,8 +309,8 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
     _check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
     matrix = np.empty((z.size, k), dtype=np.complex128)
     _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
-    matrix = _narrowed(matrix, complex_dtype, np.append(controls, np.ones(k - p)) - controls.mean(),
-                       cage.scale if not derivative else 1.0)
+    centred_rest = np.append(controls - (controls.mean() if p else 0), np.ones(k - p))
+    matrix = _narrowed(matrix, complex_dtype, centred_rest, 1.0 if derivative else cage.scale)
     offset = None
     if k <= 1 and p == k:
         # No control: the identity; one: its coordinate is the constant 1, so

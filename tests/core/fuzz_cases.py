@@ -221,8 +221,10 @@ class Tally:
         count, worst, total = self.checks.get(key, (0, 0.0, 0))
         bad = not np.isfinite(error) or error > tolerance
         self.checks[key] = (count + bad, max(worst, error) if np.isfinite(error) else np.inf, total + 1)
-        if bad and key not in self.examples:
-            self.examples[key] = where
+        if bad:
+            self.examples.setdefault(key, [])
+            if len(self.examples[key]) < 3:
+                self.examples[key].append(f"{where}: {error:.3g}")
 
     def failure(self, key, where):
         self.record(key, np.inf, 0.0, where)
@@ -308,14 +310,17 @@ def check_p2p(tally, cage, z, rng, where):
     """Item 2 for P2P: exact pins, rest identity, similarity (derivative targets follow),
     covariance, CW/CCW, cyclic shift, far from the origin."""
     size = np.hypot(np.ptp(cage.real), np.ptp(cage.imag))
-    inner = z[: max(2, min(6, z.size // 3, cage.size - 2))]
-    controls = np.concatenate([inner, z[-3:-2]])  # one of them on the boundary
-    if np.unique(np.round(controls / size, 6)).size < controls.size:
-        controls = inner
-    p = controls.size
+    # Controls an artist could place: at least 2% of the size apart, one of them on the boundary.
     exact = bool(rng.uniform() < 0.5)
     derivative_targets = [0] if rng.uniform() < 0.5 else None
     q = 0 if derivative_targets is None else 1
+    wanted = max(2, min(6, cage.size - q if exact else 6))
+    controls = []
+    for point in np.concatenate([z[-3:-2], z]):
+        if len(controls) < wanted and all(abs(point - c) > 0.02 * size for c in controls):
+            controls.append(point)
+    controls = np.array(controls[1:] + controls[:1])
+    p = controls.size
     points = np.concatenate([z, controls])
     targets = controls + 0.1 * size * (rng.normal(size=p) + 1j * rng.normal(size=p))
     rotation = np.exp(1j * rng.uniform(0, 2 * np.pi)) * 10 ** rng.uniform(-1, 1)
@@ -324,12 +329,20 @@ def check_p2p(tally, cage, z, rng, where):
     k = int(rng.integers(cage.size))
     params = dict(control_points=controls, exact=exact, derivative_targets=derivative_targets)
     ones = np.ones(q)
+    amplification = None
     for dtype in (np.complex128, np.complex64):
         tol = TOLERANCE[dtype]
         key = ("p2p exact" if exact else "p2p", np.dtype(dtype).name)
         base = _bind(tally, key, where, "p2p", cage, points, dtype=dtype, **params)
         if base is None:
             continue
+        if amplification is None:
+            # P2P's coefficients can cancel (pins on coarse or thin cages): rounding is relative
+            # to the terms summed, sum_k |G_k| |f_k - c|, not to the result; scale the tolerance.
+            coefficients = np.abs(base.matrix[:, :p].astype(np.complex128))
+            amplification = max(1.0, float((coefficients @ np.abs(controls - controls.mean())).max()) / size)
+            tally.record(("p2p", "-", "coefficient amplification"), amplification, np.inf, where)
+        tol = TOLERANCE[dtype] * amplification
         moved = base.deform(targets, ones if q else None)
         tally.record(key + ("rest identity",), _relative(base.deform(controls), points, size), tol, where)
         tally.record(key + ("similarity",), _relative(base.deform(rotation * controls + shift, rotation * ones if q else None),

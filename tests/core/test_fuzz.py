@@ -1,0 +1,53 @@
+"""Random simple cages (issue 8): every invariant of every method on a few hundred of them.
+
+The generator and the checks live in ``fuzz_cases.py``; ``tools/fuzz.py`` runs thousands and
+prints the table.  A failure names the case, so ``run_case(Tally(), SEED, index)`` replays it.
+"""
+
+import numpy as np
+import pytest
+
+import fuzz_cases as fc
+
+SEED = 8
+CASES = 150
+# Smaller cages than tools/fuzz.py (3..300) keep the run near a minute; same shapes otherwise.
+MAX_VERTICES = 40
+
+
+@pytest.fixture(scope="module")
+def tally():
+    tally = fc.Tally()
+    for index in range(CASES):
+        fc.run_case(tally, SEED, index, max_vertices=MAX_VERTICES)
+    return tally
+
+
+KNOWN_ELSEWHERE = ("mls_affine",)  # ill-conditioned affine fits: issue 8 item 4, another change
+
+
+def test_every_invariant_holds_on_every_case(tally):
+    failures = {k: (v, tally.examples[k]) for k, v in tally.failures.items() if k[0] not in KNOWN_ELSEWHERE}
+    assert not failures, fc.table(tally)
+
+
+def test_the_generator_covers_what_the_issue_lists(tally):
+    kinds, details, sizes = set(), set(), []
+    for index in range(CASES):
+        kind, cage, extra = fc.random_cage(np.random.default_rng([SEED, index]), MAX_VERTICES)
+        kinds.add(kind)
+        details.update(extra)
+        sizes.append(np.hypot(np.ptp(cage.real), np.ptp(cage.imag)))
+    assert kinds == set(fc.KINDS)
+    assert {"near-collinear", "thin", "clockwise"} <= details
+    assert min(sizes) < 1e-2 and max(sizes) > 1e3
+    assert tally.cases == CASES and len(tally.checks) > 40
+
+
+def test_the_checks_can_fail():
+    # A deformer that is off by 1e-8 of the size must be caught by the complex128 checks.
+    tally = fc.Tally()
+    tally.record(("x", "complex128", "rest identity"), 1e-8, fc.TOLERANCE[np.complex128], "here")
+    assert tally.failures
+    cage = np.array([0, 1, 1 + 1j, 1j])
+    assert fc.certified_simple(cage) and not fc.certified_simple(np.array([0, 1, 1j, 1 + 1j]))
