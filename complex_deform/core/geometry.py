@@ -16,7 +16,8 @@ import numpy as np
 EDGE_LENGTH_TOL = 1e-9
 COINCIDENT_TOL = 1e-9
 AREA_TOL = 1e-12
-# A point this close to the boundary is on it (mesh vertices carry float32 rounding).
+# The one boundary policy: a point this close (relative) to an edge or vertex is on it, for
+# every method and every internal test (mesh vertices carry float32 rounding).
 BOUNDARY_TOL = 1e-9
 
 

@@ -14,6 +14,12 @@ derivative term not at all, so ``lambda' = smoothness * L^(3/2)`` and
 
 ``exact=True`` instead minimises the smoothness term subject to meeting every
 constraint exactly (null-space method).
+
+The boundary samples lie on their edges by construction and the cage is
+centred first.  On large cages (more than ``szego.QR_ENTRIES`` sample
+entries) the smoothness rows are never held whole: their Gram matrix is
+streamed block by block and the soft problem solved from it (equilibrated),
+the exact one from its KKT system with one refinement step.
 """
 
 from __future__ import annotations
