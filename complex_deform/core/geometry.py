@@ -180,9 +180,8 @@ def find_self_intersection(polygon: np.ndarray):
 class Cage:
     """A checked simple polygon, held counter-clockwise.
 
-    ``vertices`` are counter-clockwise from the lowest-leftmost one; ``order`` maps
-    them back to the caller's vertex order: caller column ``k`` is internal column
-    ``order[k]``.
+    ``vertices`` are counter-clockwise; ``order`` maps them back to the caller's
+    vertex order: caller column ``k`` is internal column ``order[k]``.
     """
 
     vertices: np.ndarray
@@ -294,12 +293,9 @@ def make_cage(cage) -> Cage:
     area = signed_area(vertices)
     if abs(area) <= AREA_TOL * scale * scale:
         raise zero_area
-    # Internally counter-clockwise, starting at the lowest-leftmost vertex: the same
-    # polygon given clockwise or cyclically shifted is then the very same computation.
+    # Internally counter-clockwise; caller vertex k of a clockwise cage sits at internal n-1-k.
     clockwise = area < 0
     at = np.arange(n)[::-1] if clockwise else np.arange(n)  # caller index of each ccw position
-    start = int(np.lexsort((vertices[at].imag, vertices[at].real))[0])
-    at = np.roll(at, -start)
     order = np.empty(n, dtype=np.intp)
     order[at] = np.arange(n)
     return Cage(vertices[at].copy(), order, clockwise)
