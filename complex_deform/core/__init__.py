@@ -8,12 +8,12 @@ clockwise or counter-clockwise and columns follow the caller's vertex order.
 
 from . import methods, p2p_rigid  # p2p_rigid registers its method
 from .binding import Deformer, bind
-from .cauchy_green import cauchy_green, cauchy_green_derivative
+from .cauchy_green_coordinates import cauchy_green, cauchy_green_derivative
 from .errors import InputError
-from .harmonic import harmonic
-from .live import LiveDeformer, live
-from .mean_value import mean_value
-from .mls import mls
+from .harmonic_coordinates import harmonic
+from .live_deformer import LiveDeformer, live
+from .mean_value_coordinates import mean_value
+from .moving_least_squares import mls
 from .p2p import p2p_correction
 from .szego import szego_correction
 

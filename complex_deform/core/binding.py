@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cauchy_green as cg
+from . import cauchy_green_coordinates as cg
+from . import methods, p2p, szego
 from .errors import InputError
-from .mls import check_distinct  # chunked: holds no (p, p) matrix
-from . import methods
+from .harmonic_coordinates import harmonic
+from .mean_value_coordinates import mean_value
 from .methods import CAGE, CONTROLS, MethodSpec, Parameter
-from .p2p import DEFAULT_SMOOTHNESS
+from .moving_least_squares import RigidMLS, check_distinct, mls, working_bytes  # check_distinct: chunked
 from .geometry import (
-    BOUNDARY_TOL,
     Cage,
     as_points,
     check_inside,
@@ -325,26 +325,24 @@ def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, d
 
 
 def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    from .szego import szego_correction, work_bytes
 
     _no_params("szego", params, ("samples_per_edge",))
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
-    _check_work_memory(work_bytes(cage.n, params.get("samples_per_edge"))
+    _check_work_memory(szego.work_bytes(cage.n, params.get("samples_per_edge"))
                        + z.size * cage.n * complex_dtype.itemsize, memory_limit, "Szegő", cage.n)
-    M = szego_correction(cage, internal_order=True, **params)
+    M = szego.szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
     return Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
 
 
 def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    from .p2p import DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, p2p_correction, work_bytes
 
     _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
-    constraints = controls.size + _derivative_indices(params.get("derivative_targets"), controls.size).size
-    _check_work_memory(work_bytes(cage.n, constraints, params.get("samples_per_edge", DEFAULT_SAMPLES_PER_EDGE))
+    constraints = controls.size + p2p._derivative_indices(params.get("derivative_targets"), controls.size).size
+    _check_work_memory(p2p.work_bytes(cage.n, constraints, params.get("samples_per_edge", p2p.DEFAULT_SAMPLES_PER_EDGE))
                        + z.size * constraints * complex_dtype.itemsize, memory_limit, "P2P", cage.n)
-    N = p2p_correction(cage, controls, internal_order=True, **params)
+    N = p2p.p2p_correction(cage, controls, internal_order=True, **params)
     p, k = controls.size, N.shape[1]
     _check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
     matrix = np.empty((z.size, k), dtype=np.complex128)
@@ -366,7 +364,6 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
 
 def _bind_mls(kind):
     def build(*, cage, z, controls, complex_dtype, real_dtype, memory_limit, allow_outside, params, **_):
-        from .mls import RigidMLS, mls, working_bytes
 
         _no_params(f"mls_{kind}", params, ("alpha",))
         if controls.size == 0:
@@ -390,11 +387,6 @@ def _bind_mls(kind):
 
 def _bind_real(name):
     def build(*, cage, z, real_dtype, memory_limit, allow_outside, params, **_):
-        # Modules, not the package attributes: the package re-exports these
-        # functions under the modules' own names.
-        from .harmonic import harmonic
-        from .mean_value import mean_value
-
         # The baselines compute in float64; a float32 store is a second copy.
         itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
         # Checked before anything that costs m x n work (the inside test does).  Mean
@@ -418,7 +410,7 @@ def _bind_real(name):
 # --- the built-in methods ---------------------------------------------------
 
 SMOOTHNESS = Parameter(
-    "smoothness", "Smoothness", default=DEFAULT_SMOOTHNESS, minimum=0.0, soft_maximum=1e-3, animatable=True,
+    "smoothness", "Smoothness", default=p2p.DEFAULT_SMOOTHNESS, minimum=0.0, soft_maximum=1e-3, animatable=True,
     description="Trade-off between meeting the empties and keeping the map smooth (scale-free; higher is "
     "smoother)",
 )

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green import CHUNK_ENTRIES, _coordinates_chunk, _derivative_chunk
+from .cauchy_green_coordinates import CHUNK_ENTRIES, _coordinates_chunk, _derivative_chunk
 from .geometry import Cage, as_points, check_distinct, check_inside, make_cage
 from .sampling import boundary_samples, samples_count
 from .szego import QR_ENTRIES, _add_gram, exact_on, gram_solve, least_squares

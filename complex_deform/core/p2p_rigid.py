@@ -39,9 +39,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import methods
-from .binding import BOUNDARY_TOL, EXACT_PINS, SMOOTHNESS, CallableDeformer, _check_memory, _no_params
-from .cauchy_green import TWO_PI_I, _coordinates_chunk, _derivative_chunk, _edge_logs, _vertex_limits, map_chunks
-from .geometry import boundary_projection, outside_error, winding_numbers
+from .binding import EXACT_PINS, SMOOTHNESS, CallableDeformer, _check_memory, _no_params
+from .cauchy_green_coordinates import TWO_PI_I, _coordinates_chunk, _derivative_chunk, _edge_logs, _vertex_limits, map_chunks
+from .geometry import BOUNDARY_TOL, boundary_projection, outside_error, winding_numbers
 from .p2p import DEFAULT_SMOOTHNESS, DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, _positive_number, _smoothness_rows
 
 DEFAULT_RIGIDITY = 0.05

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green import CHUNK_ENTRIES, _coordinates_chunk
+from .cauchy_green_coordinates import CHUNK_ENTRIES, _coordinates_chunk
 from .geometry import Cage, make_cage
 from .sampling import boundary_samples, samples_count
 

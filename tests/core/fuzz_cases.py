@@ -13,12 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from complex_deform.core import bind
+from complex_deform.core import InputError, bind
 
 KINDS = ("star", "smooth_star", "convex", "c_shape", "spiral", "comb")
 CAGE_METHODS = ("cauchy_green", "szego")
 # Relative tolerances of item 2: complex128 and complex64 storage.
 TOLERANCE = {np.complex128: 1e-9, np.complex64: 1e-5}
+# Controls whose spread across their best line is below this share of the spread along it are degenerate
+# for an affine fit (a refusal is then right; the method refuses from about 1e-6).
+DEGENERATE_SPREAD = 1e-5
 
 
 # --- polygons ---------------------------------------------------------------------------
@@ -388,9 +391,22 @@ def check_own_invariants(tally, cage, z, rng, where):
         moved = matrix @ xy + offset[:, None]
         return moved[0] + 1j * moved[1]
 
+    # An affine fit through controls that are (nearly) on one line is ill-conditioned: refusing it with a
+    # message is right (issue 8 item 4), judged here by the controls' own singular values.
+    xy = np.stack([controls.real - controls.real.mean(), controls.imag - controls.imag.mean()], axis=1)
+    spread = np.linalg.svd(xy, compute_uv=False)
+    degenerate = spread[-1] <= DEGENERATE_SPREAD * spread[0]
     for kind, target_map, scale in (("mls_affine", affine, size * np.abs(matrix).max()),
                                     ("mls_similarity", lambda w: rotation * w + shift, size * abs(rotation))):
         key = (kind, "complex128")
+        if kind == "mls_affine" and degenerate:
+            try:
+                bind(kind, None, z, control_points=controls, dtype=np.complex128)
+            except InputError:
+                tally.record(key + ("nearly collinear controls refused",), 0.0, 1.0, where)
+                continue
+            tally.failure(key + ("nearly collinear controls accepted",), where)
+            continue
         mls = _bind(tally, key, where, kind, None, z, control_points=controls, dtype=np.complex128)
         if mls is not None:
             tally.record(key + ("reproduces " + kind[4:],),

@@ -7,9 +7,9 @@ import pytest
 
 import mls_reference as reference
 from complex_deform.core import InputError, bind
-from complex_deform.core.mls import MAX_ALPHA, mls
+from complex_deform.core.moving_least_squares import MAX_ALPHA, mls
 
-harmonic_module = importlib.import_module("complex_deform.core.harmonic")
+harmonic_module = importlib.import_module("complex_deform.core.harmonic_coordinates")
 
 RNG = np.random.default_rng(8)
 CONTROLS = RNG.uniform(0, 1, 7) + 1j * RNG.uniform(0, 1, 7)

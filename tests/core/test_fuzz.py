@@ -23,11 +23,8 @@ def tally():
     return tally
 
 
-KNOWN_ELSEWHERE = ("mls_affine",)  # ill-conditioned affine fits: issue 8 item 4, another change
-
-
 def test_every_invariant_holds_on_every_case(tally):
-    failures = {k: (v, tally.examples[k]) for k, v in tally.failures.items() if k[0] not in KNOWN_ELSEWHERE}
+    failures = {k: (v, tally.examples[k]) for k, v in tally.failures.items()}
     assert not failures, fc.table(tally)
 
 

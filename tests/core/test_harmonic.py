@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from complex_deform.core.harmonic import default_resolution, harmonic
+from complex_deform.core.harmonic_coordinates import default_resolution, harmonic
 from polygons import blob, interior_points, u_shape
 
 RNG = np.random.default_rng(2007)

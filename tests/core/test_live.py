@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from complex_deform.core import bind
-from complex_deform.core.live import LiveDeformer
+from complex_deform.core.live_deformer import LiveDeformer
 from polygons import blob, interior_points
 
 RNG = np.random.default_rng(42)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from complex_deform.core.mean_value import mean_value
+from complex_deform.core.mean_value_coordinates import mean_value
 from polygons import blob, interior_points, random_simple_polygon, u_shape
 
 RNG = np.random.default_rng(2006)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from complex_deform.core.mls import RigidMLS, mls
+from complex_deform.core.moving_least_squares import RigidMLS, mls
 
 RNG = np.random.default_rng(2006)
 CONTROLS = np.array([0.1 + 0.2j, 0.9 + 0.1j, 1.1 + 0.8j, 0.4 + 1.0j, 0.55 + 0.5j, -0.2 + 0.6j])

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green import _chunk_rows
+from .cauchy_green_coordinates import _chunk_rows
 from .errors import InputError
 from .geometry import COINCIDENT_TOL, as_points, polygon_scale
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green import map_chunks
+from .cauchy_green_coordinates import map_chunks
 from .geometry import Cage, as_points, make_cage
 
 # A point this close to a vertex (relative to the cage size) is at the vertex.
