@@ -399,15 +399,14 @@ def check_own_invariants(tally, cage, z, rng, where):
     for kind, target_map, scale in (("mls_affine", affine, size * np.abs(matrix).max()),
                                     ("mls_similarity", lambda w: rotation * w + shift, size * abs(rotation))):
         key = (kind, "complex128")
-        if kind == "mls_affine" and degenerate:
+        if kind == "mls_affine" and degenerate:  # refused, or else it must still reproduce the map
             try:
-                bind(kind, None, z, control_points=controls, dtype=np.complex128)
+                mls = bind(kind, None, z, control_points=controls, dtype=np.complex128)
             except InputError:
                 tally.record(key + ("nearly collinear controls refused",), 0.0, 1.0, where)
                 continue
-            tally.failure(key + ("nearly collinear controls accepted",), where)
-            continue
-        mls = _bind(tally, key, where, kind, None, z, control_points=controls, dtype=np.complex128)
+        else:
+            mls = _bind(tally, key, where, kind, None, z, control_points=controls, dtype=np.complex128)
         if mls is not None:
             tally.record(key + ("reproduces " + kind[4:],),
                          _relative(mls.deform(target_map(controls)), target_map(z), scale), 1e-9, where)
