@@ -136,9 +136,10 @@ class Reference:
         """The frame the plane is carried in now: the cage object's, as it moves; else the bind frame."""
         return rest_frame(self.cage.matrix_world) if self.cage is not None else self.frame
 
-    def expected(self, targets_world, derivatives=None) -> np.ndarray:
-        """Object-local positions the core gives for world-space targets."""
+    def expected(self, targets_world, derivatives=None, deformer=None) -> np.ndarray:
+        """Object-local positions the core gives for world-space targets (a fresh deformer, or
+        ``deformer``: one that keeps state between frames is driven through the test's own sequence)."""
         frame = self.current_frame()
-        moved = self.deformer().deform(in_plane(frame, targets_world), derivatives)
+        moved = (deformer or self.deformer()).deform(in_plane(frame, targets_world), derivatives)
         to_local = self.obj.matrix_world.inverted() @ frame
         return np.array([(to_local @ Vector((z.real, z.imag, n)))[:] for z, n in zip(moved, self.rest_normal)])
