@@ -9,6 +9,7 @@ scenes' shapes and poses (pure NumPy, no Blender): ``python tools/render_figures
 | coordinates.png | Figs. 11, 13 | abs of one coordinate: Cauchy–Green and Szegő (a right-leg cage vertex), P2P and MLS (the right-foot control) |
 | p2p_vs_mls.png | Fig. 12 | the right foot and knee dragged: MLS drags the left leg along, P2P does not |
 | giraffe_walk.png | Fig. 8 | the giraffe's walk with 16 P2P controls |
+| rigid_methods.png | (issue 10) | the right leg swung further out: P2P inflates the hip and shrinks the leg, P2P Rigid keeps every part's size, MLS Rigid keeps sizes but drags the left leg along |
 
 Panels are drawn on rest points (heat maps) or deformed points (deformations); every
 panel of one figure shares one view, given by ``view(name)``.
@@ -39,8 +40,10 @@ CAGE_COLOR, TARGET_COLOR = (0.25, 0.25, 0.25), (0.1, 0.3, 0.9)
 # Which sample shape each figure draws.
 _SUBJECTS = {
     "shear": "giraffe", "cauchy_green_vs_szego": "candle", "szego_coordinate": "bird",
-    "coordinates": "figure", "p2p_vs_mls": "figure", "giraffe_walk": "giraffe",
+    "coordinates": "figure", "p2p_vs_mls": "figure", "giraffe_walk": "giraffe", "rigid_methods": "figure",
 }
+# The rigid comparison swings the right leg further than the scene's kick (0.7 rad), so sizes differ plainly.
+RIGID_SWING = 1.2
 
 
 def neck_lean(shape: shapes.Shape) -> np.ndarray:
@@ -58,6 +61,7 @@ def _poses(name: str, shape: shapes.Shape) -> list[np.ndarray]:
         "cauchy_green_vs_szego": lambda: [shapes.candle_bend(shape, 0.25)],
         "p2p_vs_mls": lambda: [shapes.figure_kick(shape, 0.25)],
         "giraffe_walk": lambda: [shapes.giraffe_walk(shape, t) for t in (0.25, 0.75)],
+        "rigid_methods": lambda: [_far_kick(shape)],
     }
     return [shape.cage, *extra.get(name, list)()]
 
@@ -113,6 +117,19 @@ def cauchy_green_vs_szego() -> list[Canvas]:
 def p2p_vs_mls() -> list[Canvas]:
     targets = shapes.figure_kick(shapes.figure(), 0.25)
     return _deformations("p2p_vs_mls", [("p2p", targets), ("mls_similarity", targets)])
+
+
+def _far_kick(shape: shapes.Shape) -> np.ndarray:
+    """The figure's right foot and knee swung ``RIGID_SWING`` about the hip (the scene's kick, further)."""
+    targets = shape.controls.copy()
+    targets[shapes.FIGURE_RIGHT_LEG] = shapes.rotate_about(targets[shapes.FIGURE_RIGHT_LEG], shapes.FIGURE_HIP,
+                                                           RIGID_SWING)
+    return targets
+
+
+def rigid_methods() -> list[Canvas]:
+    targets = _far_kick(shapes.figure())
+    return _deformations("rigid_methods", [(m, targets) for m in ("p2p", "p2p_rigid", "mls_rigid")])
 
 
 def giraffe_walk() -> list[Canvas]:
@@ -179,6 +196,7 @@ FIGURES = {
     "coordinates": coordinates,
     "p2p_vs_mls": p2p_vs_mls,
     "giraffe_walk": giraffe_walk,
+    "rigid_methods": rigid_methods,
 }
 
 

@@ -20,19 +20,21 @@ import bpy
 from bpy.props import BoolProperty, FloatVectorProperty
 from mathutils import Vector, geometry
 
-from . import rest
+from . import properties, rest
 
 PICK_RADIUS = 1.5  # a control is hit within this many times its display size of the ray
 DISPLAY_SIZE = 0.03  # a new control's size, as a fraction of its plane's size
 
 
 def controls_of(obj, scene):
-    """``obj``'s Controls collection, created (and linked to ``scene``) on first use."""
+    """``obj``'s Controls collection, created (and linked to ``scene``) on first use; a plane whose
+    Method was never picked then gets the control method artists expect (``properties.CONTROL_DEFAULT``)."""
     settings = obj.complex_deform
     if settings.controls is None:
         collection = bpy.data.collections.new(f"{obj.name} Controls")
         scene.collection.children.link(collection)
         settings.controls = collection
+        properties.use_control_default(settings)
     return settings.controls
 
 

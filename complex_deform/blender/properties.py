@@ -31,6 +31,19 @@ def method_spec(settings) -> methods.MethodSpec:
     return methods.by_blender_id(settings.method)
 
 
+# The Method a plane gets when the Pin tool or Add Control gives it its first controls, unless the
+# artist picked one: P2P Rigid keeps each part's size (as Puppet Warp does) and knows the shape.
+# The property's own default stays Cauchy-Green, so a stored file that never set Method keeps it.
+CONTROL_DEFAULT = "p2p_rigid"
+
+
+def use_control_default(settings) -> None:
+    """Switch an unbound plane whose Method was never set to ``CONTROL_DEFAULT`` (it now has controls)."""
+    spec = methods.get(CONTROL_DEFAULT)
+    if not rest.is_bound(settings) and not settings.is_property_set("method") and spec.available:
+        settings.method = spec.blender_id
+
+
 def _is_curve(_self, obj):
     return obj.type == "CURVE"
 

@@ -276,3 +276,21 @@ def test_auto_pins_no_angle_and_fixed_turns_the_picture_around_one_empty(scene, 
             # Every empty in Auto: no angle pinned, not even the unrotated ones' 0 degrees.
             assert np.abs(results[case] - pinned.expected(_targets(empties), np.ones(3))).max() > 1e-3
     assert np.abs(results["fixed"] - results["auto"]).max() > 0.02  # Fixed does turn the picture
+
+
+def test_a_plane_given_controls_by_the_pin_tool_defaults_to_p2p_rigid(scene):
+    plane = bs.grid(subdivisions=12)
+    assert plane.complex_deform.method == "CAUCHY_GREEN"  # the property's default (what old files read)
+    down = (0.0, 0.0, -1.0)
+    bs.activate(plane)
+    assert bpy.ops.complex_deform.pin(ray_origin=(0.3, 0.2, 5.0), ray_direction=down) == {"FINISHED"}
+    assert plane.complex_deform.method == "P2P_RIGID"
+    bpy.ops.complex_deform.pin(ray_origin=(-0.4, -0.3, 5.0), ray_direction=down)
+    plane.complex_deform.cage = bs.bezier_circle(radius=RADIUS)
+    bs.activate(plane)
+    assert bpy.ops.complex_deform.bind() == {"FINISHED"} and plane.complex_deform.control_count == 2
+    picked = bs.grid("Picked", subdivisions=4, location=(5, 0, 0))
+    picked.complex_deform.method = "CAUCHY_GREEN"  # chosen by the artist (even the default value): kept
+    bs.activate(picked)
+    assert bpy.ops.complex_deform.add_control(at="CURSOR") == {"FINISHED"}
+    assert picked.complex_deform.controls is not None and picked.complex_deform.method == "CAUCHY_GREEN"

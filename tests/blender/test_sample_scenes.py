@@ -8,10 +8,15 @@ import numpy as np
 import pytest
 
 import blender_scene as bs
+from complex_deform.core import p2p_rigid
 from complex_deform.core.geometry import boundary_distance
 from sample_scenes import build, candle, figure
 
 TOL = 5e-5  # float32 storage on shapes a few units across
+# P2P Rigid starts each frame from the last one the scene showed (which the build's own frame
+# walks also set): against a cold core solve it agrees to a few times its solver's tolerance
+# (a relative energy change) of the shape's size (measured: 1.8e-3 on the figure's kick).
+WARM_TOL = 3 * p2p_rigid.DEFAULT_TOLERANCE
 FRAMES = (7, 17)  # a peak pose and one between keyframes
 
 
@@ -47,7 +52,10 @@ def test_animation_deforms_as_the_core_predicts(built, frame):
     bpy.context.scene.frame_set(frame)
     for copy, ref in zip(copies, references):
         got = bs.positions(copy.plane)
-        assert np.abs(got - ref.expected(_targets(copy))).max() < TOL, copy.plane.name
+        deformer = ref.deformer()
+        size = np.ptp(ref.rest_xy.real) + np.ptp(ref.rest_xy.imag)
+        tol = WARM_TOL * size if hasattr(deformer, "reset") else TOL  # a solver that keeps state
+        assert np.abs(got - ref.expected(_targets(copy), deformer=deformer)).max() < tol, copy.plane.name
         rest = np.array([v[:] for v in ref.rest_local])
         assert np.abs(got - rest).max() > 0.05, f"{copy.plane.name} does not move at frame {frame}"
 
@@ -80,12 +88,14 @@ def test_candle_szego_keeps_to_the_bent_cage_better_than_cauchy_green(built):
 
 
 @pytest.mark.parametrize("built", ["figure"], indirect=True)
-def test_figure_mls_drags_the_left_leg_and_p2p_does_not(built):
+def test_figure_mls_drags_the_left_leg_and_the_p2p_methods_do_not(built):
     _name, copies, _refs = built
+    assert [c.method for c in copies] == [m for _, m, _ in figure.METHODS] == ["P2P", "P2P_RIGID", "MLS_RIGID"]
     scene = bpy.context.scene
     scene.frame_set(1)
     rest = [_xy(c.plane) for c in copies]
     scene.frame_set(figure.SHOW_FRAME)
     left_leg = (rest[0].real < 0.85) & (rest[0].imag < 1.2)
-    p2p, mls = (np.abs(_xy(c.plane) - r)[left_leg].mean() for c, r in zip(copies, rest))
-    assert mls > 3 * p2p
+    p2p, rigid, mls = (np.abs(_xy(c.plane) - r)[left_leg].mean() for c, r in zip(copies, rest))
+    assert mls > 3 * p2p and mls > 3 * rigid
+    assert all(c.plane.complex_deform.last_error == "" for c in copies)  # no fold back-off on the kick

@@ -9,7 +9,7 @@ from complex_deform.raster import luminance, read_png, to_pixel
 from tools import render_figures as rf
 
 PANELS = {"shear": 3, "cauchy_green_vs_szego": 3, "szego_coordinate": 3, "coordinates": 4,
-          "p2p_vs_mls": 3, "giraffe_walk": 3}
+          "p2p_vs_mls": 3, "giraffe_walk": 3, "rigid_methods": 4}
 
 
 @pytest.fixture(scope="module")
@@ -44,8 +44,9 @@ def test_heat_maps_show_szego_and_p2p_more_local(images):
 
 
 def test_deformation_panels_differ_from_the_rest_panel(images):
-    for name in ("shear", "cauchy_green_vs_szego", "p2p_vs_mls", "giraffe_walk"):
+    for name in ("shear", "cauchy_green_vs_szego", "p2p_vs_mls", "giraffe_walk", "rigid_methods"):
         pixels = images[name][1]
-        panels = [pixels[:, k * (rf.PANEL + rf.GAP):k * (rf.PANEL + rf.GAP) + rf.PANEL] for k in range(3)]
+        panels = [pixels[:, k * (rf.PANEL + rf.GAP):k * (rf.PANEL + rf.GAP) + rf.PANEL] for k in range(PANELS[name])]
         assert all(np.abs(p - panels[0]).mean() > 0.01 for p in panels[1:]), name
-        assert np.abs(panels[1] - panels[2]).mean() > 0.002, f"{name}: the two methods look the same"
+        for k in range(2, PANELS[name]):
+            assert np.abs(panels[k - 1] - panels[k]).mean() > 0.002, f"{name}: two methods look the same"
