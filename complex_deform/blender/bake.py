@@ -108,7 +108,7 @@ def frames_of(context, obj, frames, read):
     try:
         for index, number in enumerate(frames):
             scene.frame_set(number)
-            problem = runtime.status(obj.name)
+            problem = runtime.problem(obj.name)
             if problem:
                 raise Fault(f"at frame {number}: {problem}")
             yield read(obj, context.evaluated_depsgraph_get())

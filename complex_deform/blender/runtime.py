@@ -68,6 +68,13 @@ def status(name: str) -> str:
     return item.status if item is not None else ""
 
 
+def problem(name: str) -> str:
+    """The status when it is a fault to fix, not the deformer's note on a frame it did write
+    (P2P Rigid's fold back-off)."""
+    item = _entries.get(name)
+    return item.status if item is not None and item.status != item.note else ""
+
+
 def forget(name: str) -> None:
     _entries.pop(name, None)
     invalidate_registry()

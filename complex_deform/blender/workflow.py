@@ -366,7 +366,7 @@ class OBJECT_PT_complex_deform_setup(MeshObjectPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         settings = context.object.complex_deform
-        if settings.is_bound and settings.last_error:
+        if settings.is_bound and runtime.problem(context.object.name):
             box = layout.box()
             box.alert = True
             box.label(text="The cage or controls changed since bind", icon="ERROR")

@@ -294,3 +294,23 @@ def test_a_plane_given_controls_by_the_pin_tool_defaults_to_p2p_rigid(scene):
     bs.activate(picked)
     assert bpy.ops.complex_deform.add_control(at="CURSOR") == {"FINISHED"}
     assert picked.complex_deform.controls is not None and picked.complex_deform.method == "CAUCHY_GREEN"
+
+
+def test_a_bake_through_a_pose_held_back_from_a_fold_bakes_it(scene, tmp_path):
+    plane, cage = bs.grid(subdivisions=8), bs.bezier_circle(radius=RADIUS)
+    collection, empties = bs.empties(SPOTS + [(0.0, 0.0, 0)])
+    assert bs.bind(plane, cage=cage, controls=collection, method="P2P_RIGID") == {"FINISHED"}
+    centre = empties[3]
+    centre.keyframe_insert("location", frame=1)
+    centre.location = (0.0, -1.6, 0)  # as above: only reachable by folding
+    centre.keyframe_insert("location", frame=2)
+    scene.frame_start, scene.frame_end = 1, 2
+    scene.frame_set(2)
+    held = bs.data_positions(plane)
+    assert "without folding" in plane.complex_deform.last_error  # a note on the frame, not a fault
+    scene.frame_set(1)
+    bs.activate(plane)
+    path = tmp_path / "held.pc2"
+    assert bpy.ops.complex_deform.bake(format="PC2", filepath=str(path)) == {"FINISHED"}
+    samples = pointcache.read(path).samples
+    assert np.isfinite(samples).all() and np.abs(samples[1] - held).max() < TIGHT
