@@ -4,7 +4,7 @@
 
 Writes ``out/scenes/<scene>.blend``, ``out/frames/<scene>_0001.png`` ... (every frame,
 rendered headlessly with Cycles on the CPU) and ``out/comparison.png`` (the scene's
-most telling frame at a larger size: for ``figure``, P2P left and MLS similarity right).
+most telling frame at a larger size: for ``figure``, P2P, P2P Rigid and MLS Rigid, left to right).
 """
 
 from __future__ import annotations
