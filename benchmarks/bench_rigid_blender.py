@@ -5,7 +5,7 @@
 Issue 10's sizes: 12100 vertices, a 272-point cage and 26 control empties
 (the paper's), and 3969 vertices, 24 points and 6 empties (Add Cage's
 default).  A frame is end to end: the empties move (a smooth playback, each
-circling 8 % of the outline's radius), then the depsgraph evaluates -- our
+circling ``--amplitude`` of the outline's radius, 8 % by default), then the depsgraph evaluates -- our
 handler reads the empties, solves, deforms and writes inside it.  P2P Rigid
 is warm-started from the previous frame, as in playback.  Mesh Deform's
 frame moves every vertex of its cage (an extruded copy of the outline,
@@ -48,7 +48,7 @@ def make_controls(count):
     return collection, spots, empties
 
 
-def bench_method(ext, method, subdivisions, n_cage, n_controls, frames):
+def bench_method(ext, method, subdivisions, n_cage, n_controls, frames, amplitude):
     bpy.ops.wm.read_homefile(use_empty=True)
     plane = make_plane(subdivisions)
     cage = make_curve_cage(cage_outline(n_cage))
@@ -64,7 +64,7 @@ def bench_method(ext, method, subdivisions, n_cage, n_controls, frames):
     times, iterations, converged, folded = [], [], [], 0
     item = ext.blender.runtime.entry(plane.name, plane.complex_deform["cd_bind_id"])
     for frame in range(1, frames + 1):
-        targets = spots + 0.08 * RADIUS * (np.exp(1j * (phase + 0.05 * frame)) - np.exp(1j * phase))
+        targets = spots + amplitude * RADIUS * (np.exp(1j * (phase + 0.05 * frame)) - np.exp(1j * phase))
         for empty, target in zip(empties, targets):
             empty.location = (target.real, target.imag, 0)
         started = time.perf_counter()
@@ -108,13 +108,15 @@ def bench_mesh_deform(subdivisions, n_cage, frames):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
+    parser.add_argument("--amplitude", type=float, default=0.08,
+                        help="each empty circles this fraction of the outline's radius (0.08: as bench_p2p_rigid)")
     args = parser.parse_args()
     ext = blender_env.install_extension()
     print(f"{'size':<24}{'method':<14}{'bind s':>8}{'frame ms':>10}{'/ P2P':>8}{'target':>9}  iterations")
     for subdivisions, n_cage, n_controls, target_ms in SIZES:
         rows = {}
         for method in ("P2P", "P2P_RIGID"):
-            rows[method] = bench_method(ext, method, subdivisions, n_cage, n_controls, args.frames)
+            rows[method] = bench_method(ext, method, subdivisions, n_cage, n_controls, args.frames, args.amplitude)
         m, md_bind, md_ms = bench_mesh_deform(subdivisions, n_cage, args.frames)
         label = f"{m} x {n_cage}, p={n_controls}"
         p2p_ms = rows["P2P"][2]
