@@ -13,17 +13,16 @@ import numpy as np
 
 from .. import core
 from ..core import depth, methods
-from . import overlay, rest, runtime, scene_io
+from . import guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
-from .properties import method_spec
-from .scene_io import Fault
+from .messages import Fault, artist_message
 
 
 def settings_key(settings, empties=None) -> tuple:
     """The settings a deformer depends on (other than the rest data): the method, its parameters'
     values and, where the method takes it, which control ``empties`` have a Fixed rotation
     (default: the empties in Controls now)."""
-    spec = method_spec(settings)
+    spec = methods.by_blender_id(settings.method)
     values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
     if not spec.takes_control_rotation:
         return (settings.method, *values)
@@ -52,14 +51,15 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
                          "put empties in the Controls collection and rebind")
     if spec.needs_cage and data.cage.size == 0:
         raise ValueError(f"the {spec.label} method needs a cage curve: set Cage and rebind")
+    budget = preferences.memory_limit_bytes()
     if spec.driven_by == CAGE:
-        return core.bind(spec.key, data.cage, xy, derivative=derivative)
+        return core.bind(spec.key, data.cage, xy, derivative=derivative, memory_limit=budget)
     values = key[1:1 + len(spec.parameters)]
     params = {parameter.name: value for parameter, value in zip(spec.parameters, values)}
     if spec.takes_control_rotation and any(key[-1]):
         params["derivative_targets"] = np.array(key[-1], bool)
     cage = data.cage if data.cage.size else None
-    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, **params)
+    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, memory_limit=budget, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -75,11 +75,14 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
     if obj.mode == "EDIT":
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    linked = guards.linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared)
     settings = obj.complex_deform
-    spec = method_spec(settings)
+    spec = methods.by_blender_id(settings.method)
     cage = settings.cage
     if spec.needs_cage or cage is not None:
         problem = scene_io.cage_problem(cage)
@@ -111,7 +114,10 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
 
     cage_xy = np.zeros(0, complex)
     if cage is not None:
-        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, scene_io.cage_world(cage, depsgraph)))
+        _check_cage_scale(cage, depsgraph)
+        world = scene_io.cage_world(cage, depsgraph)
+        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, world))
+        _check_cage_area(cage, world, cage_xy)
     controls = axes = np.zeros(0, complex)
     if empties:
         locations, matrices = scene_io.empties_world(empties, depsgraph)
@@ -129,6 +135,23 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     return data, deformer
 
 
+def _check_cage_scale(cage, depsgraph) -> None:
+    """A cage object scaled to zero in its plane would collapse the mesh onto a point or a line."""
+    matrix = scene_io.as_array(cage.evaluated_get(depsgraph).matrix_world)[:3, :2]
+    if np.linalg.svd(matrix, compute_uv=False)[-1] <= 1e-9 * max(np.abs(matrix).max(), 1e-300):
+        raise Fault(f"the cage '{cage.name}' is scaled to zero (its Scale in X or Y is 0): "
+                    "give it a non-zero Scale")
+
+
+def _check_cage_area(cage, world: np.ndarray, in_plane: np.ndarray) -> None:
+    """A cage whose points lie on a line of its XY plane (seen edge-on) encloses no area."""
+    extent = np.ptp(world, axis=0).max() if world.size else 0.0
+    doubled = np.sum((np.conj(in_plane) * np.roll(in_plane, -1)).imag) if in_plane.size else 0.0
+    if abs(doubled) <= 1e-9 * extent * extent:
+        raise Fault(f"cage curve: the cage '{cage.name}' has zero area in its own XY plane (it is seen "
+                    "edge-on, or its points are on a line): draw it in the curve's XY plane around the mesh")
+
+
 def bind(obj, depsgraph) -> rest.Rest:
     """Bind (or rebind) ``obj``; on any error nothing in the scene has changed."""
     data, deformer = capture(obj, depsgraph)
@@ -144,18 +167,33 @@ def bind(obj, depsgraph) -> rest.Rest:
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
     item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
+    item.written = scene_io.mesh_positions(obj.data)
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
     return data
 
 
 def unbind(obj) -> str:
-    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''."""
+    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''.
+
+    Always succeeds: what cannot be restored (a linked mesh, damaged rest
+    data, changed topology) is left as it is and named in the warning.
+    """
     settings = obj.complex_deform
     warning = ""
-    if rest.is_bound(settings):
-        data = rest.load(settings)
-        if data.n_vertices == len(obj.data.vertices):
+    linked = guards.linked_problem(obj)
+    if linked:
+        warning = f"its rest shape was not restored: {linked[0].lower() + linked[1:]}"
+    elif rest.is_bound(settings):
+        try:
+            data = rest.load(settings)
+        except (KeyError, ValueError, TypeError) as problem:
+            data = None
+            warning = (f"its stored rest data is damaged ({type(problem).__name__}: {problem}); the mesh was "
+                       "left as it is (the rest shape could not be restored)")
+        if data is None:
+            pass
+        elif data.n_vertices == len(obj.data.vertices):
             untouched = scene_io.restore_positions(obj.data, data.positions, data.keys)
             if untouched:
                 warning = (f"the shape keys {', '.join(untouched)} were added after bind and were left as "
@@ -164,7 +202,8 @@ def unbind(obj) -> str:
             warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
                        "its rest positions could not be restored")
     rest.clear(settings)
-    overlay.remove(obj.data)  # an unbound mesh has no map to show
+    if not linked:
+        overlay.remove(obj.data)  # an unbound mesh has no map to show
     runtime.forget(obj.name)
     runtime.set_status(obj.name, "")
     return warning
@@ -190,7 +229,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
     """
-    spec = method_spec(live)
+    spec = methods.by_blender_id(live.method)
     derivatives = None
     if spec.driven_by == CAGE:
         cage = settings.cage
@@ -199,6 +238,7 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
         problem = scene_io.cage_problem(cage)
         if problem:
             raise Fault(f"{problem}, then Rebind")
+        _check_cage_scale(cage, depsgraph)
         points = scene_io.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
@@ -244,8 +284,7 @@ def update(obj, depsgraph) -> bool:
     name = obj.name
     try:
         written = _update(obj, depsgraph)
-        # What the method said of the last frame it computed (P2P Rigid: a pose kept fold-free), else nothing.
-        changed = runtime.set_status(name, runtime.entry(name, rest.bind_id(obj.complex_deform)).note)
+        changed = runtime.set_status(name, "")
     except (Fault, ValueError) as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
         if changed and depsgraph.mode == "RENDER":
@@ -291,7 +330,7 @@ def current_frame(settings, data: rest.Rest, depsgraph) -> np.ndarray:
 
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
-    spec = method_spec(live)
+    spec = methods.by_blender_id(live.method)
     empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
     key = settings_key(live, empties)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
@@ -374,8 +413,11 @@ def _update(obj, depsgraph) -> bool:
     item, data = _rest_for(obj, settings)
     mesh = obj.data
     if obj.mode == "EDIT":
-        raise Fault(f"paused while '{obj.name}' is in Edit Mode; vertex edits made now are not kept "
-                    "(the rest shape was stored at bind): to reshape the mesh, Unbind, edit, then Bind")
+        raise Fault(f"paused while '{obj.name}' is in Edit Mode; the rest shape was stored at bind, so vertex "
+                    "edits made now keep the plane paused afterwards: to reshape the mesh, Unbind, edit, then Bind")
+    linked = guards.linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared + ", then Rebind")
@@ -383,6 +425,13 @@ def _update(obj, depsgraph) -> bool:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")
     source = _deformation_input(mesh, data.positions, data.keys)
+    current = scene_io.mesh_positions(mesh)
+    if item.written is None:
+        item.written = current  # after a reload or undo the mesh shows the deformer's last write
+    elif not np.array_equal(current, item.written):
+        raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
+                    "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
+                    "or Rebind to deform again")
     # Settings come from the original: the animation system writes animated
     # values back to it for the active depsgraph, while the evaluated copy can
     # be stale (it is not re-evaluated when only ID properties change).
@@ -391,6 +440,7 @@ def _update(obj, depsgraph) -> bool:
         if item.signature == "disabled":
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
+        item.written = scene_io.mesh_positions(mesh)
         overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
@@ -406,23 +456,11 @@ def _update(obj, depsgraph) -> bool:
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
-    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer)
+    item.written = scene_io.mesh_positions(mesh)
+    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
+                    lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
     return True
-
-
-# The core names its inputs as a script would; an artist sees scene objects.
-_CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empties:"),
-               ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
-
-
-def artist_message(problem: Exception) -> str:
-    text = str(problem).strip() or type(problem).__name__
-    for core_name, scene_name in _CORE_NAMES:
-        if text.lower().startswith(core_name):
-            text = scene_name + text[len(core_name):]
-            break
-    return text[0].upper() + text[1:]
 
 
 def _redraw() -> None:

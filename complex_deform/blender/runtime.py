@@ -26,6 +26,7 @@ class Entry:
     deformers: dict = field(default_factory=dict)  # settings key -> core Deformer
     signature: object = None  # inputs of the last write, to skip redundant frames
     status: str = ""
+    written: object = None  # (m, 3) float32 positions of the last write; None: take the mesh as it is
     to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
     note: str = ""  # what the deformer said of the last frame (not an error), shown as the status
     depth_weights: object = None  # (m, p) core.depth.influence at the rest positions, when a depth is set
@@ -68,13 +69,6 @@ def status(name: str) -> str:
     return item.status if item is not None else ""
 
 
-def problem(name: str) -> str:
-    """The status when it is a fault to fix, not the deformer's note on a frame it did write
-    (P2P Rigid's fold back-off)."""
-    item = _entries.get(name)
-    return item.status if item is not None and item.status != item.note else ""
-
-
 def forget(name: str) -> None:
     _entries.pop(name, None)
     invalidate_registry()
@@ -84,6 +78,7 @@ def forget_signatures() -> None:
     """Force the next update to recompute and rewrite every object (after undo)."""
     for item in _entries.values():
         item.signature = None
+        item.written = None  # undo restored other positions: they are the deformer's own
 
 
 def reset() -> None:

@@ -17,18 +17,16 @@ from mathutils import Vector
 
 from .. import core
 from ..core import outline
-from . import evaluate, image_plane, pins, rest, runtime, scene_io
+from . import evaluate, guards, image_plane, pins, rest, runtime, scene_io
 from .panels import MeshObjectPanel, sidebar_twin
-from .evaluate import artist_message
-from .scene_io import Fault
+from .messages import Fault, artist_message
 
 
 def _mesh_or_report(operator, context, doing: str):
     obj = context.active_object
-    if obj is None or obj.type != "MESH":
-        kind = "nothing" if obj is None else f"'{obj.name}' ({obj.type.lower()})"
-        operator.report({"ERROR"}, f"Cannot {doing}: the active object is {kind}; "
-                                   "select the plane (a mesh) and make it active")
+    problem = guards.mesh_problem(obj, doing)
+    if problem:
+        operator.report({"ERROR"}, problem)
         return None
     if obj.mode == "EDIT":
         obj.update_from_editmode()  # read what is being edited
@@ -57,6 +55,10 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
     bl_idname = "complex_deform.image_to_plane"
     bl_label = "Deformable Image Plane"
     bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.object_mode_context_problem(context, "make an image plane"))
 
     filepath: StringProperty(name="File", subtype="FILE_PATH", description="Image file to load")
     image_name: StringProperty(name="Image", description="An image already loaded (instead of a file)")
@@ -175,6 +177,10 @@ class COMPLEX_DEFORM_OT_remesh_plane(bpy.types.Operator):
     bl_label = "Remesh Image Plane"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.object_mode_problem(context.active_object, "remesh"))
+
     vertex_count: IntProperty(name="Vertex Count", default=4000, min=16, soft_max=100000, max=1000000,
                               description="About how many vertices the rebuilt plane gets")
 
@@ -252,6 +258,10 @@ class COMPLEX_DEFORM_OT_add_cage(bpy.types.Operator):
     bl_label = "Add Cage"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.mesh_problem(context.active_object, "add a cage"))
+
     point_count: IntProperty(name="Points", default=24, min=3, soft_max=300, max=2000,
                              description="Number of cage points")
     margin: FloatProperty(name="Margin", default=0.1, min=1e-5, soft_max=1.0, subtype="DISTANCE",
@@ -322,6 +332,10 @@ class COMPLEX_DEFORM_OT_add_control(bpy.types.Operator):
     bl_label = "Add Control"
     bl_options = {"REGISTER", "UNDO"}
 
+    @classmethod
+    def poll(cls, context):
+        return guards.passes(cls, guards.mesh_problem(context.active_object, "add a control"))
+
     at: EnumProperty(name="At", default="CURSOR", items=[
         ("CURSOR", "3D Cursor", "One empty at the 3D cursor"),
         ("SELECTED", "Selected Vertices", "One empty at each selected vertex of the plane"),
@@ -366,7 +380,7 @@ class OBJECT_PT_complex_deform_setup(MeshObjectPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         settings = context.object.complex_deform
-        if settings.is_bound and runtime.problem(context.object.name):
+        if settings.is_bound and settings.last_error:
             box = layout.box()
             box.alert = True
             box.label(text="The cage or controls changed since bind", icon="ERROR")

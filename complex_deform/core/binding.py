@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
+from .errors import InputError
+from .mls import check_distinct  # chunked: holds no (p, p) matrix
 from . import methods
 from .methods import CAGE, CONTROLS, MethodSpec, Parameter
 from .p2p import DEFAULT_SMOOTHNESS
@@ -22,13 +24,14 @@ from .geometry import (
     BOUNDARY_TOL,
     Cage,
     as_points,
-    check_distinct,
     check_inside,
     make_cage,
     outside_error,
     polygon_scale,
 )
 
+# complex64 storage is refused where its rounding alone could move a point this far (of the size).
+STORAGE_TOL = 1e-6
 # The largest matrix a bind may store unless the caller raises the limit.
 DEFAULT_MEMORY_LIMIT = 1 << 30
 
@@ -42,6 +45,13 @@ class Deformer:
     are then multiplied as an ``(k, 2)`` real array.  ``offset`` is only set
     where the map is affine rather than linear in the targets (one control
     point: a pure translation; none: the identity).
+
+    ``row_sum`` says what the rows of the target columns sum to (1 for a
+    map of positions, 0 for its derivative; ``None``: unknown).  Where it
+    is known the product is taken relative to the targets' centre ``c``:
+    ``matrix @ (targets - c) + row_sum * c``, equal in exact arithmetic,
+    but a float32 matrix then keeps its digits however far from the origin
+    the cage sits; the result is complex128.
     """
 
     method: str
@@ -52,6 +62,7 @@ class Deformer:
     rest_derivatives: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     bind_seconds: float = 0.0
     params: dict = field(default_factory=dict)
+    row_sum: float | None = None
 
     @property
     def n_points(self) -> int:
@@ -67,9 +78,9 @@ class Deformer:
         return self.matrix.nbytes + extra
 
     def _check_targets(self, targets, count, name):
-        values = as_points(targets, name)
+        values = _bounded(as_points(targets, name), name)
         if values.size != count:
-            raise ValueError(
+            raise InputError(
                 f"{name}: expected {count} value(s), one per "
                 f"{'cage vertex' if methods.get(self.method).driven_by == CAGE else 'control point'}"
                 f", got {values.size}"
@@ -86,29 +97,39 @@ class Deformer:
                 [values, self._check_targets(derivatives, self.n_derivatives, "derivatives")]
             )
         elif derivatives is not None:
-            raise ValueError(
+            raise InputError(
                 "derivatives: this deformer was bound without derivative_targets; "
                 "rebind with derivative_targets to constrain rotation and scale"
             )
-        return values.astype(self.matrix.dtype) if np.iscomplexobj(self.matrix) else values
+        return values
+
+    def product(self, values: np.ndarray) -> np.ndarray:
+        """``matrix @ values (+ offset)`` in complex128 for checked ``values`` (see ``row_sum``)."""
+        centre = 0j
+        if self.row_sum is not None and self.n_targets:
+            centre = values[:self.n_targets].mean()
+            values = values.copy()
+            values[:self.n_targets] -= centre
+        if np.iscomplexobj(self.matrix):
+            result = (self.matrix @ values.astype(self.matrix.dtype)).astype(np.complex128)
+        else:
+            xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
+            moved = (self.matrix @ xy).astype(np.float64)
+            result = moved[:, 0] + 1j * moved[:, 1]
+        if centre:
+            result += self.row_sum * centre
+        if self.offset is not None:
+            result += self.offset
+        return result
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
-        """Deformed points ``(m,)`` for target cage vertices or control positions.
+        """Deformed points ``(m,)`` (complex128) for target cage vertices or control positions.
 
         ``derivatives`` (P2P bound with ``derivative_targets``) are the
         target values of ``g'`` at the constrained control points,
         ``s * exp(i * theta)``; they default to 1 (no rotation, no scale).
         """
-        values = self.inputs(targets, derivatives)
-        if np.iscomplexobj(self.matrix):
-            result = self.matrix @ values
-        else:
-            xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
-            moved = self.matrix @ xy
-            result = moved[:, 0] + 1j * moved[:, 1]
-        if self.offset is not None:
-            result += self.offset
-        return result
+        return self.product(self.inputs(targets, derivatives))
 
 
 @dataclass
@@ -123,37 +144,95 @@ class CallableDeformer(Deformer):
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
         if derivatives is not None:
-            raise ValueError("derivatives: rigid MLS takes no derivative targets")
+            raise InputError("derivatives: rigid MLS takes no derivative targets")
         values = self._check_targets(targets, self.n_targets, "targets")
         return self.engine.deform(values)
 
 
+# Targets larger than this are refused: the product of a coordinate row with
+# them must stay finite in float32 (sqrt of its largest value, 1.8e19).
+TARGET_LIMIT = float(np.sqrt(np.finfo(np.float32).max))
+
+
+def _bounded(values: np.ndarray, name: str) -> np.ndarray:
+    """``values``, refused if any is so large that the deformed points could overflow."""
+    big = np.flatnonzero(np.abs(values) > TARGET_LIMIT)
+    if big.size:
+        raise InputError(
+            f"{name}: {big.size} value(s) are larger than {TARGET_LIMIT:.1e} in size "
+            f"(first at index {big[0]}: {values[big[0]]:.3g}), which would overflow; "
+            "move the cage or controls back near the mesh"
+        )
+    return values
+
+
+def _check_memory_limit(limit) -> int:
+    """A positive number of bytes (an int or a finite float), else an ``InputError``."""
+    if isinstance(limit, (bool, np.bool_)) or not isinstance(limit, (int, float, np.integer, np.floating)):
+        raise InputError(f"memory_limit must be a number of bytes, got {limit!r}")
+    if not np.isfinite(limit) or limit <= 0:
+        raise InputError(f"memory_limit must be a positive number of bytes, got {limit!r}")
+    return int(limit)
+
+
+def _check_flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def _storage_dtypes(dtype):
-    complex_dtype = np.dtype(dtype)
+    try:
+        complex_dtype = np.dtype(dtype)
+    except TypeError:
+        raise InputError(f"dtype must be complex64 or complex128, got {dtype!r}") from None
     if complex_dtype not in (np.complex64, np.complex128):
-        raise ValueError(f"dtype must be complex64 or complex128, got {complex_dtype}")
+        raise InputError(f"dtype must be complex64 or complex128, got {complex_dtype}")
     real_dtype = np.float32 if complex_dtype == np.complex64 else np.float64
     return complex_dtype, np.dtype(real_dtype)
 
 
-def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> None:
-    need = m * k * itemsize
+def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str, working: int = 0) -> None:
+    """Refuse, before any work, a bind whose matrix and temporaries exceed ``limit`` bytes."""
+    need = m * k * itemsize + working
     if need > limit:
-        raise ValueError(
-            f"bind: the {method} matrix for {m} points x {k} columns needs "
-            f"{need / 2**20:.0f} MiB, over the limit of {limit / 2**20:.0f} MiB; "
-            "use fewer mesh vertices, a cage with fewer points, a control-point "
-            "method (P2P stores one column per control point), or raise memory_limit"
+        raise InputError(memory_message(f"the {method} matrix for {m} points x {k} columns", need, limit))
+
+
+def memory_message(what: str, need: int, limit: int) -> str:
+    """The over-budget message (the Blender side names its own settings for the last clause)."""
+    return (
+        f"bind: {what} needs {need / 2**20:.0f} MiB, over the limit of "
+        f"{limit / 2**20:.0f} MiB; use fewer mesh vertices, a cage with fewer points, a "
+        "control-point method (P2P stores one column per control point), or raise memory_limit"
+    )
+
+
+def _narrowed(matrix: np.ndarray, dtype, centred_rest: np.ndarray, scale: float) -> np.ndarray:
+    """``matrix`` as ``dtype``, unless float32 rounding of its entries could move a point by more
+    than ``STORAGE_TOL`` of ``scale`` at rest (large cancelling coefficients: exact pins on thin
+    cages); then it stays complex128, whose memory the limit was checked for."""
+    if dtype == matrix.dtype:
+        return matrix
+    bound = np.finfo(np.float32).eps * float((np.abs(matrix) @ np.abs(centred_rest)).max(initial=0.0))
+    return matrix if bound > STORAGE_TOL * scale else matrix.astype(dtype)
+
+
+def _check_work_memory(need: int, limit: int, method: str, n: int) -> None:
+    """Refuse, before any work, a bind whose intermediates exceed the limit."""
+    if need > limit:
+        raise InputError(
+            f"bind: {method} on a {n}-point cage needs about {need / 2**20:.0f} MiB while it "
+            f"binds, over the Memory Limit of {limit / 2**20:.0f} MiB; use a cage with fewer "
+            "points or raise the Memory Limit in the extension's preferences"
         )
 
 
 def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
                         derivative: bool = False):
     """Fill ``out`` with ``C(z) @ right`` (``C'(z) @ right`` for the derivative), columns in
-    the caller's order; refuse points the winding puts outside (unless allowed)."""
-    tol = 0.0 if allow_outside else BOUNDARY_TOL * cage.scale
-    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative), caller_columns=True,
-                                   boundary_tol=tol)
+    the caller's order; refuse points outside the cage and its ``BOUNDARY_TOL`` band (unless allowed)."""
+    winding = cg.coordinates_times(cage, z, right, out, order=int(derivative), caller_columns=True)
     if not allow_outside:
         outside = np.flatnonzero(winding < 0.5)
         if outside.size:
@@ -189,12 +268,13 @@ def bind(
     whose argument the local rotation (zero where the map folds).
     """
     spec = methods.get(method)
+    memory_limit = _check_memory_limit(memory_limit)
+    allow_outside = _check_flag(allow_outside, "allow_outside")
+    derivative = _check_flag(derivative, "derivative")
     started = time.perf_counter()
     complex_dtype, real_dtype = _storage_dtypes(dtype)
     z = as_points(points, "points")
     cage = make_cage(cage) if (spec.needs_cage or cage is not None) else None
-    if method == "mean_value" and not allow_outside:
-        check_inside(cage, z, "points")  # Cauchy–Green methods check on the way, harmonic itself
     controls = None
     if spec.driven_by == CONTROLS:
         controls = as_points([] if control_points is None else control_points, "control_points")
@@ -203,11 +283,11 @@ def bind(
         if cage is not None:
             check_inside(cage, controls, "control_points")
     elif control_points is not None:
-        raise ValueError(f"control_points: the {method} method is driven by the cage alone")
+        raise InputError(f"control_points: the {method} method is driven by the cage alone")
 
     if derivative and not spec.has_derivative:
         with_derivative = ", ".join(s.key for s in methods.specs() if s.has_derivative)
-        raise ValueError(
+        raise InputError(
             f"derivative: only {with_derivative} bind their derivative (holomorphic maps; for P2P Rigid "
             f"the holomorphic part Phi'), not {method}"
         )
@@ -230,7 +310,7 @@ def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
 def _no_params(method: str, params: dict, allowed=()):
     unknown = set(params) - set(allowed)
     if unknown:
-        raise ValueError(
+        raise InputError(
             f"{method}: unknown parameter(s) {', '.join(sorted(unknown))}; "
             f"it accepts {', '.join(allowed) or 'none'}"
         )
@@ -241,66 +321,75 @@ def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, d
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
-    return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices))
+    return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
 
 
 def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    from .szego import szego_correction
+    from .szego import szego_correction, work_bytes
 
     _no_params("szego", params, ("samples_per_edge",))
     _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
+    _check_work_memory(work_bytes(cage.n, params.get("samples_per_edge"))
+                       + z.size * cage.n * complex_dtype.itemsize, memory_limit, "Szegő", cage.n)
     M = szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
-    return Deformer("szego", matrix, cage.to_caller(cage.vertices))
+    return Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
 
 
 def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    from .p2p import p2p_correction
+    from .p2p import DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, p2p_correction, work_bytes
 
     _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
+    constraints = controls.size + _derivative_indices(params.get("derivative_targets"), controls.size).size
+    _check_work_memory(work_bytes(cage.n, constraints, params.get("samples_per_edge", DEFAULT_SAMPLES_PER_EDGE))
+                       + z.size * constraints * complex_dtype.itemsize, memory_limit, "P2P", cage.n)
     N = p2p_correction(cage, controls, internal_order=True, **params)
     p, k = controls.size, N.shape[1]
-    _check_memory(z.size, k, complex_dtype.itemsize, memory_limit, "P2P")
-    matrix = np.empty((z.size, k), dtype=complex_dtype)
+    _check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
+    matrix = np.empty((z.size, k), dtype=np.complex128)
     _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
+    centred_rest = np.append(controls - (controls.mean() if p else 0), np.ones(k - p))
+    matrix = _narrowed(matrix, complex_dtype, centred_rest, 1.0 if derivative else cage.scale)
     offset = None
     if k <= 1 and p == k:
         # No control: the identity; one: its coordinate is the constant 1, so
         # adding the rest offset turns "everything onto the target" into a
         # translation (whose derivative is 1).
         rest_offset = np.ones(z.size) if derivative else z - controls.sum()
-        offset = rest_offset.astype(complex_dtype)
+        offset = rest_offset.astype(np.complex128)
     return Deformer(
         "p2p", matrix, controls, offset=offset, n_derivatives=k - p,
-        rest_derivatives=np.ones(k - p, complex),
+        rest_derivatives=np.ones(k - p, complex), row_sum=float(not derivative),
     )
 
 
 def _bind_mls(kind):
-    def build(*, z, controls, complex_dtype, real_dtype, memory_limit, params, **_):
-        from .mls import RigidMLS, mls
+    def build(*, cage, z, controls, complex_dtype, real_dtype, memory_limit, allow_outside, params, **_):
+        from .mls import RigidMLS, mls, working_bytes
 
         _no_params(f"mls_{kind}", params, ("alpha",))
         if controls.size == 0:
-            raise ValueError(f"control_points: MLS {kind} needs at least one control point")
+            raise InputError(f"control_points: MLS {kind} needs at least one control point")
         itemsize = real_dtype.itemsize if kind == "affine" else complex_dtype.itemsize
         _check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
-                      itemsize, memory_limit, f"MLS {kind}")
+                      itemsize, memory_limit, f"MLS {kind}", working_bytes(controls.size))
+        if cage is not None and not allow_outside:
+            check_inside(cage, z, "points")  # the API's promise: a cage bounds the points too
         if kind == "rigid":
             engine = RigidMLS(controls, z, dtype=complex_dtype, **params)
             return CallableDeformer("mls_rigid", np.zeros((z.size, 0), complex_dtype), controls, engine=engine)
-        weights = mls(controls, z, kind=kind, **params)
         dtype = real_dtype if kind == "affine" else complex_dtype
+        weights = mls(controls, z, kind=kind, dtype=dtype, **params)
         # One control: its coordinate is the constant 1; the rest offset makes it a translation.
-        offset = (z - controls[0]).astype(complex_dtype) if controls.size == 1 else None
-        return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset)
+        offset = (z - controls[0]) if controls.size == 1 else None
+        return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset, row_sum=1.0)
 
     return build
 
 
 def _bind_real(name):
-    def build(*, cage, z, real_dtype, memory_limit, params, **_):
+    def build(*, cage, z, real_dtype, memory_limit, allow_outside, params, **_):
         # Modules, not the package attributes: the package re-exports these
         # functions under the modules' own names.
         from .harmonic import harmonic
@@ -308,15 +397,20 @@ def _bind_real(name):
 
         # The baselines compute in float64; a float32 store is a second copy.
         itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
-        _check_memory(z.size, cage.n, itemsize, memory_limit, name)
+        # Checked before anything that costs m x n work (the inside test does).  Mean
+        # value's chunks hold about 8 complex temporaries; harmonic budgets its own mesh.
+        working = cg.CHUNK_ENTRIES * 8 * 16 if name == "mean_value" else 0
+        _check_memory(z.size, cage.n, itemsize, memory_limit, name, working)
         if name == "mean_value":
             _no_params(name, params)
+            if not allow_outside:
+                check_inside(cage, z, "points")
             weights = mean_value(cage, z)
         else:
             _no_params(name, params, ("resolution",))
-            weights = harmonic(cage, z, **params)
+            weights = harmonic(cage, z, memory_limit=memory_limit - z.size * cage.n * itemsize, **params)
         # The baselines return caller order already (they take the Cage).
-        return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices))
+        return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices), row_sum=1.0)
 
     return build
 

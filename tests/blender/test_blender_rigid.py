@@ -77,7 +77,7 @@ def test_binds_follows_keyframed_empties_and_matches_the_core(scene):
     for frame, (dx, dy) in zip(FRAMES, DRAG):
         moved = shown[frame][top, :2] - (reference.rest_xy[top].real, reference.rest_xy[top].imag)
         assert np.hypot(*(moved - (dx, dy))) < 0.02 * 2 * RADIUS, frame
-    assert settings.last_error == ""  # a reachable pose: no fold message
+    assert settings.last_error == "" and "without folding" not in settings.notice  # reachable: no fold note
 
 
 def test_pc2_bake_plays_back_without_the_extension(scene, tmp_path):
@@ -226,17 +226,19 @@ def test_a_pose_that_would_fold_says_so_and_writes_no_nan(scene):
     core_deformer = reference.deformer()
     expected = reference.expected(_targets(empties), deformer=core_deformer)
     assert core_deformer.message == p2p_rigid.FOLD_MESSAGE  # the pose does need a fold (checked in core)
-    status = plane.complex_deform.last_error
-    assert "without folding" in status and status[0].isupper()
+    settings = plane.complex_deform
+    assert settings.last_error == ""  # a note on a frame it did write, not a fault
+    note = next(line for line in settings.notice.splitlines() if "without folding" in line)
+    assert note[0].isupper()
     now = bs.data_positions(plane)
     assert np.isfinite(now).all()
     assert np.abs(now - expected).max() < TIGHT  # the nearest fold-free shape, as the core keeps it
     assert _grid_flips(plane, reference.rest_xy).size == 0
     green = np.all(_overlay(plane, "complex_deform_distortion", 4) == (0.0, 1.0, 0.0, 1.0), axis=1)
     assert not green.any()
-    empties[3].location = (0.1, 0.1, 0)  # a reachable pose again: the message goes
+    empties[3].location = (0.1, 0.1, 0)  # a reachable pose again: the note goes
     bpy.context.view_layer.update()
-    assert plane.complex_deform.last_error == ""
+    assert "without folding" not in plane.complex_deform.notice
 
 
 def _axis(empty) -> complex:
@@ -267,7 +269,7 @@ def test_auto_pins_no_angle_and_fixed_turns_the_picture_around_one_empty(scene, 
         spin.rotation_euler.z = 0.3  # (a Fixed turn of 0.4 already folds P2P Rigid here)
         spin.location = (0.2, 0.9, 0)
         bpy.context.view_layer.update()
-        assert plane.complex_deform.last_error == ""
+        assert plane.complex_deform.last_error == "" and "without folding" not in plane.complex_deform.notice
         derivatives = np.array([_axis(spin) / rest_axis]) if case == "fixed" else None
         expected = reference.expected(_targets(empties), derivatives)
         results[case] = bs.positions(plane)
@@ -307,7 +309,7 @@ def test_a_bake_through_a_pose_held_back_from_a_fold_bakes_it(scene, tmp_path):
     scene.frame_start, scene.frame_end = 1, 2
     scene.frame_set(2)
     held = bs.data_positions(plane)
-    assert "without folding" in plane.complex_deform.last_error  # a note on the frame, not a fault
+    assert "without folding" in plane.complex_deform.notice  # a note on the frame, not a fault
     scene.frame_set(1)
     bs.activate(plane)
     path = tmp_path / "held.pc2"

@@ -98,4 +98,4 @@ def test_figure_mls_drags_the_left_leg_and_the_p2p_methods_do_not(built):
     left_leg = (rest[0].real < 0.85) & (rest[0].imag < 1.2)
     p2p, rigid, mls = (np.abs(_xy(c.plane) - r)[left_leg].mean() for c, r in zip(copies, rest))
     assert mls > 3 * p2p and mls > 3 * rigid
-    assert all(c.plane.complex_deform.last_error == "" for c in copies)  # no fold back-off on the kick
+    assert all("without folding" not in c.plane.complex_deform.notice for c in copies)  # no fold back-off
