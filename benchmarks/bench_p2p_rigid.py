@@ -103,7 +103,6 @@ def quality(pose: Pose, method: str):
     """Singular values over the area, pin error relative to the shape's size, solve seconds."""
     z = pose.points()
     points = np.concatenate([z, pose.controls])
-    started = time.perf_counter()
     if method == "mls_rigid":
         h = 1e-4 * pose.size
         deformer = bind(method, None, np.concatenate([points, z + h, z - h, z + 1j * h, z - 1j * h]),

@@ -30,7 +30,7 @@ from .. import pointcache
 from . import compat, evaluate, guards, rest, scene_io
 from .compat import PATH_OPTIONS
 from .outputs import frames_of, writable_target
-from .messages import Fault, artist_message
+from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
 
 CACHE_MODIFIER = "Complex Deform Cache"
 KEY_PREFIX = "Complex Deform "
@@ -154,8 +154,11 @@ class COMPLEX_DEFORM_OT_bake(bpy.types.Operator):
                 setattr(self, name, getattr(scene, name))
         try:
             return self._bake(context)
-        except (Fault, OSError, ValueError) as problem:
+        except (*ARTIST_ERRORS, OSError) as problem:
             self.report({"ERROR"}, f"Cannot bake: {artist_message(problem)}")
+            return {"CANCELLED"}
+        except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
+            self.report({"ERROR"}, f"Cannot bake: {internal_error(problem)}")
             return {"CANCELLED"}
 
     def _bake(self, context):

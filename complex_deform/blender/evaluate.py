@@ -15,7 +15,7 @@ from .. import core
 from ..core import depth, methods
 from . import guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
-from .messages import Fault, artist_message
+from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
 
 
 def settings_key(settings, empties=None) -> tuple:
@@ -37,20 +37,20 @@ def _rotation_fixed(empty) -> bool:
 
 
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
-    """``core.bind`` on the rest data for settings ``key`` (a ValueError says what is wrong).
+    """``core.bind`` on the rest data for settings ``key`` (a Fault or InputError says what is wrong).
 
     ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
     """
     spec = methods.by_blender_id(key[0])
     xy = scene_io.to_plane(data.xyz)
     if not spec.available:
-        raise ValueError(f"the {spec.label} method needs {spec.requires}, which this Blender does not include; "
+        raise Fault(f"the {spec.label} method needs {spec.requires}, which this Blender does not include; "
                          "pick another Method")
     if spec.driven_by == CONTROLS and data.controls.size == 0:
-        raise ValueError(f"the {spec.label} method needs control empties: "
+        raise Fault(f"the {spec.label} method needs control empties: "
                          "put empties in the Controls collection and rebind")
     if spec.needs_cage and data.cage.size == 0:
-        raise ValueError(f"the {spec.label} method needs a cage curve: set Cage and rebind")
+        raise Fault(f"the {spec.label} method needs a cage curve: set Cage and rebind")
     budget = preferences.memory_limit_bytes()
     if spec.driven_by == CAGE:
         return core.bind(spec.key, data.cage, xy, derivative=derivative, memory_limit=budget)
@@ -285,14 +285,13 @@ def update(obj, depsgraph) -> bool:
     try:
         written = _update(obj, depsgraph)
         changed = runtime.set_status(name, "")
-    except (Fault, ValueError) as problem:
+    except ARTIST_ERRORS as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
         if changed and depsgraph.mode == "RENDER":
             print(f"complex_deform: '{name}' keeps its last shape in this render: {runtime.status(name)}")
         runtime.entry(name, rest.bind_id(obj.complex_deform)).signature = None
     except Exception as problem:  # noqa: BLE001 - a handler must never raise per frame
-        written, changed = False, runtime.set_status(name, f"internal error ({type(problem).__name__}: {problem}); "
-                                                           "please report it. Rebind may help")
+        written, changed = False, runtime.set_status(name, internal_error(problem))
     if changed:
         _redraw()
     return written

@@ -33,7 +33,7 @@ from ..core import image_grid
 from . import guards, rest, scene_io
 from .compat import PATH_OPTIONS
 from .outputs import frames_of, writable_target
-from .messages import Fault, artist_message
+from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
 
 CAMERA_NAME = "Complex Deform Export Camera"
 MARGIN_PIXELS = 2  # fitted camera: empty pixels kept around the shape, so antialiased edges are not cut
@@ -278,8 +278,11 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
                 setattr(self, name, getattr(scene, name))
         try:
             return self._export(context)
-        except (Fault, OSError, RuntimeError, ValueError) as problem:  # RuntimeError: the render failed
+        except (*ARTIST_ERRORS, OSError, RuntimeError) as problem:  # RuntimeError: the render failed
             self.report({"ERROR"}, f"Cannot export: {artist_message(problem)}")
+            return {"CANCELLED"}
+        except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
+            self.report({"ERROR"}, f"Cannot export: {internal_error(problem)}")
             return {"CANCELLED"}
 
     def _export(self, context):

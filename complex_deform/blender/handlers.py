@@ -9,6 +9,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from . import evaluate, runtime
+from .messages import internal_error
 
 _busy = False  # our own writes can trigger evaluation; never re-enter
 
@@ -22,7 +23,7 @@ def _guarded(function):
         try:
             function(*args)
         except Exception as problem:  # noqa: BLE001 - never a traceback per frame
-            runtime.set_status("", f"handler error: {problem}")
+            runtime.set_status("", internal_error(problem))  # the panel shows it on every plane
         finally:
             _busy = False
 

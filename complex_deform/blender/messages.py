@@ -2,9 +2,28 @@
 
 from __future__ import annotations
 
+import traceback
+
+from ..core.errors import InputError
+
 
 class Fault(Exception):
     """A scene problem an artist can fix; its message says what and how."""
+
+
+# What an artist can fix (shown as the status or reported); anything else is a bug.
+ARTIST_ERRORS = (Fault, InputError)
+_printed: set[str] = set()
+
+
+def internal_error(problem: BaseException) -> str:
+    """A bug, not the artist's mistake: its traceback goes to the console once, the status asks for a report."""
+    text = f"{type(problem).__name__}: {problem}"
+    if text not in _printed:
+        _printed.add(text)
+        print("complex_deform: internal error, please report it with this traceback:")
+        traceback.print_exception(type(problem), problem, problem.__traceback__)
+    return f"internal error ({text}); please report it (the console shows the details). Rebind may help"
 
 
 # The core names its inputs as a script would; an artist sees scene objects.

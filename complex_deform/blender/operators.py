@@ -4,7 +4,7 @@ import bpy
 from bpy.props import BoolProperty
 
 from . import evaluate, guards, notices, rest, scene_io
-from .messages import Fault, artist_message
+from .messages import ARTIST_ERRORS, artist_message, internal_error
 
 
 def _active_mesh(context):
@@ -46,8 +46,11 @@ class _BindBase:
         wm.progress_begin(0, 1)
         try:
             data = evaluate.bind(obj, context.evaluated_depsgraph_get())
-        except (Fault, ValueError) as problem:
+        except ARTIST_ERRORS as problem:
             self.report({"ERROR"}, f"Cannot bind: {artist_message(problem)}")
+            return {"CANCELLED"}
+        except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
+            self.report({"ERROR"}, f"Cannot bind: {internal_error(problem)}")
             return {"CANCELLED"}
         finally:
             wm.progress_end()

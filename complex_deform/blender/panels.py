@@ -4,6 +4,7 @@ Bind/Unbind/Rebind, status."""
 import bpy
 
 from ..core import methods
+from . import runtime
 
 
 class ObjectPanel:
@@ -69,8 +70,8 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
 
     @staticmethod
     def draw_status(col, settings):
-        if settings.last_error:
-            for index, line in enumerate(_wrap(settings.last_error, 48)):
+        for problem in filter(None, (settings.last_error, runtime.status(""))):  # the object's, the handler's
+            for index, line in enumerate(_wrap(problem, 48)):
                 col.label(text=line, icon="ERROR" if index == 0 else "BLANK1")
         for notice in filter(None, settings.notice.split("\n")):
             for index, line in enumerate(_wrap(notice, 48)):

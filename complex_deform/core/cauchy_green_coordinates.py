@@ -29,6 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .geometry import BOUNDARY_TOL, Cage, as_points, make_cage, project_onto_segments
+from .errors import InputError
 
 TWO_PI_I = 2j * np.pi
 # Rows per chunk: keeps each complex128 temporary near 16 MB for n = 272.
@@ -139,7 +140,7 @@ def _derivative_chunk(cage: Cage, z: np.ndarray, order: int, edge: np.ndarray | 
     near = np.abs(cage.vertices[None, :] - z[:, None]) <= BOUNDARY_TOL * cage.scale
     if near.any():
         at = z[np.nonzero(near)[0][0]]
-        raise ValueError(
+        raise InputError(
             f"derivative coordinates are singular at cage vertices: a point at "
             f"({at.real:.6g}, {at.imag:.6g}) sits on a cage vertex; move it off the vertex"
         )
@@ -226,7 +227,7 @@ def cauchy_green_derivative(cage, z, order: int = 1, dtype=np.complex128) -> np.
     singular and a ``ValueError`` is raised.
     """
     if order not in (1, 2):
-        raise ValueError(f"order must be 1 or 2, got {order!r}")
+        raise InputError(f"order must be 1 or 2, got {order!r}")
     cage = make_cage(cage)
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=dtype)

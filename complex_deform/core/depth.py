@@ -20,6 +20,7 @@ import numpy as np
 
 from .binding import bind
 from .geometry import as_points
+from .errors import InputError
 
 SHARPNESS = 4.0  # the power on each coordinate's modulus
 STEP = 1e-3  # the offset along the normal per unit of depth, as a fraction of the shape's size:
@@ -71,9 +72,9 @@ def point_depths(weights: np.ndarray, depths) -> np.ndarray:
     """Each point's depth ``(m,)`` from the controls' ``depths`` ``(p,)``."""
     values = np.asarray(depths, dtype=np.float64).ravel()
     if values.size != weights.shape[1]:
-        raise ValueError(f"depths: expected {weights.shape[1]} value(s), one per control point, got {values.size}")
+        raise InputError(f"depths: expected {weights.shape[1]} value(s), one per control point, got {values.size}")
     if not np.all(np.isfinite(values)):
-        raise ValueError("depths must be finite numbers")
+        raise InputError("depths must be finite numbers")
     return weights @ values
 
 

@@ -16,6 +16,7 @@ Points are complex; triangles are ``(t, 3)`` vertex indices.
 from __future__ import annotations
 
 import numpy as np
+from .errors import InputError
 
 FOLD_SCALE = 0.05  # a local scale below this (a 20-fold shrink) counts as a fold
 DEFAULT_RANGE = 0.3  # the ramp saturates at 1.3x (red) and 1/1.3x (blue)
@@ -57,7 +58,7 @@ def colors(scale: np.ndarray, folded: np.ndarray, range_: float = DEFAULT_RANGE)
     The ramp is linear in ``log(scale)``, saturating at ``1 + range_`` and ``1 / (1 + range_)``.
     """
     if not range_ > 0:
-        raise ValueError(f"the distortion range must be positive, not {range_}")
+        raise InputError(f"the distortion range must be positive, not {range_}")
     t = np.clip(np.log(np.maximum(scale, 1e-30)) / np.log1p(range_), -1.0, 1.0)
     grow, shrink = np.maximum(t, 0.0), np.maximum(-t, 0.0)
     rgba = np.ones((scale.size, 4), np.float32)

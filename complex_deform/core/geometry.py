@@ -1,7 +1,7 @@
 """Input checking and small polygon utilities shared by every method.
 
 Everything here works on complex NumPy arrays; an ``(n, 2)`` real array is
-accepted wherever points are expected.  Checks raise ``ValueError`` with a
+accepted wherever points are expected.  Checks raise ``InputError`` (a ``ValueError``) with a
 message that says what is wrong and what to do about it.
 """
 
@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
+from .errors import InputError
 
 # Relative tolerances, scaled by the cage's size (its bounding-box diagonal).
 EDGE_LENGTH_TOL = 1e-9
@@ -25,7 +26,7 @@ def as_points(values, name: str = "points") -> np.ndarray:
     """Return ``values`` as a 1-D complex128 array, checking shape and finiteness."""
     array = np.asarray(values)
     if array.dtype == object:
-        raise ValueError(f"{name}: expected numbers, got Python objects")
+        raise InputError(f"{name}: expected numbers, got Python objects")
     if array.ndim == 0:
         array = array.reshape(1)
     if array.ndim == 1:
@@ -35,14 +36,14 @@ def as_points(values, name: str = "points") -> np.ndarray:
         xy = array.astype(np.float64)
         array = xy[:, 0] + 1j * xy[:, 1]
     else:
-        raise ValueError(
+        raise InputError(
             f"{name}: expected a 1-D array of complex numbers or an (n, 2) "
             f"array of x, y, got shape {array.shape}"
         )
     bad = ~np.isfinite(array)
     if bad.any():
         where = np.flatnonzero(bad)
-        raise ValueError(
+        raise InputError(
             f"{name}: {where.size} value(s) are NaN or infinite "
             f"(first at index {where[0]}); fix the input before binding"
         )
@@ -262,7 +263,7 @@ def make_cage(cage) -> Cage:
     vertices = as_points(cage, "cage")
     n = vertices.size
     if n < 3:
-        raise ValueError(
+        raise InputError(
             f"cage: a polygon needs at least 3 vertices, got {n}; "
             "draw a closed curve around the shape"
         )
@@ -272,11 +273,11 @@ def make_cage(cage) -> Cage:
     if short.size:
         i = int(short[0])
         closing = " (the last vertex repeats the first: leave it out, the cage closes itself)" if i == n - 1 else ""
-        raise ValueError(
+        raise InputError(
             f"cage: {short.size} zero-length edge(s); vertices {i} and {(i + 1) % n} "
             f"coincide{closing}; remove the duplicate vertices"
         )
-    zero_area = ValueError(
+    zero_area = InputError(
         "cage: the polygon has zero area (its vertices are collinear: a cage seen edge-on?); "
         "the cage must enclose the shape"
     )
@@ -285,7 +286,7 @@ def make_cage(cage) -> Cage:
     crossing = find_self_intersection(vertices)
     if crossing is not None:
         i, j = crossing
-        raise ValueError(
+        raise InputError(
             f"cage: the polygon intersects itself (edge {i}-{(i + 1) % n} meets "
             f"edge {j}-{(j + 1) % n}); untangle the cage so that it is a simple "
             "closed curve"
@@ -363,10 +364,10 @@ def inside_mask(polygon: np.ndarray, z: np.ndarray, boundary_tol: float = 0.0) -
     return inside
 
 
-def outside_error(name: str, z: np.ndarray, bad: np.ndarray) -> ValueError:
+def outside_error(name: str, z: np.ndarray, bad: np.ndarray) -> InputError:
     """The error for points ``z[bad]`` that lie outside the cage."""
     first = z[bad[0]]
-    return ValueError(
+    return InputError(
         f"{name}: {bad.size} of {z.size} point(s) lie outside the cage "
         f"(first: index {bad[0]} at ({first.real:.6g}, {first.imag:.6g})); "
         "enlarge the cage so that it encloses them"
@@ -391,7 +392,7 @@ def check_distinct(z: np.ndarray, scale: float, name: str) -> None:
     np.fill_diagonal(gaps, np.inf)
     i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
     if gaps[i, j] <= COINCIDENT_TOL * scale:
-        raise ValueError(
+        raise InputError(
             f"{name}: points {min(i, j)} and {max(i, j)} coincide "
             f"at ({z[i].real:.6g}, {z[i].imag:.6g}); move or delete one of them"
         )

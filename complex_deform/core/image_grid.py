@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -52,15 +53,15 @@ def image_grid(xy: np.ndarray, uv: np.ndarray, width: int, height: int, toleranc
     xy = np.asarray(xy, dtype=np.complex128)
     uv = np.asarray(uv, dtype=np.float64)
     if width < 1 or height < 1:
-        raise ValueError(f"image: needs at least one pixel, got {width} x {height}")
+        raise InputError(f"image: needs at least one pixel, got {width} x {height}")
     if xy.size < 3 or uv.shape != (xy.size, 2):
-        raise ValueError(f"uv: expected ({xy.size}, 2) coordinates for at least 3 points, got {uv.shape}")
+        raise InputError(f"uv: expected ({xy.size}, 2) coordinates for at least 3 points, got {uv.shape}")
     pixels = uv[:, 0] * width + 1j * uv[:, 1] * height
     design = np.column_stack([xy, np.ones_like(xy)])
     (a, b), *_ = np.linalg.lstsq(design, pixels, rcond=None)
     residual = np.abs(design @ np.array([a, b]) - pixels).max()
     if not np.isfinite(residual) or abs(a) == 0 or residual > tolerance * max(width, height):
-        raise ValueError(f"uv: the UV map is not a plain image projection of the plane (off by {residual:.3g} "
+        raise InputError(f"uv: the UV map is not a plain image projection of the plane (off by {residual:.3g} "
                          "pixels); the export needs the image's pixel grid")
     step = 1 / a  # plane distance of one pixel along x, and its direction
     return Grid(origin=complex(-b / a), step=complex(step), width=int(width), height=int(height))
@@ -99,14 +100,14 @@ def canvas(grid: Grid, scale: float = 1.0, contain: np.ndarray | None = None) ->
     need; it never shrinks below the source canvas.
     """
     if not np.isfinite(scale) or scale <= 0:
-        raise ValueError(f"scale: must be a positive number, got {scale}")
+        raise InputError(f"scale: must be a positive number, got {scale}")
     width = max(1, int(round(grid.width * scale)))
     height = max(1, int(round(grid.height * scale)))
     low, high = (0, 0), (width, height)
     if contain is not None and np.size(contain):
         pixel = grid.pixel_of(np.asarray(contain, dtype=np.complex128)) * scale
         if not np.all(np.isfinite(pixel)):
-            raise ValueError("contain: points must be finite")
+            raise InputError("contain: points must be finite")
         low = (min(0, int(np.floor(pixel.real.min()))), min(0, int(np.floor(pixel.imag.min()))))
         high = (max(width, int(np.ceil(pixel.real.max()))), max(height, int(np.ceil(pixel.imag.max()))))
     return Canvas(grid=grid, scale=float(scale), offset=low, size=(high[0] - low[0], high[1] - low[1]))

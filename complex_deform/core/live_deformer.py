@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .binding import CallableDeformer, Deformer
+from .errors import InputError
 
 
 def is_linear(deformer: Deformer) -> bool:
@@ -28,7 +29,7 @@ class LiveDeformer:
 
     def __init__(self, deformer: Deformer, max_changed_fraction: float = 0.125, resync_every: int = 64):
         if not is_linear(deformer):
-            raise ValueError("LiveDeformer: only complex matrix deformers are linear in complex targets")
+            raise InputError("LiveDeformer: only complex matrix deformers are linear in complex targets")
         self.deformer = deformer
         self.max_changed = max(1, int(max_changed_fraction * deformer.matrix.shape[1]))
         self.resync_every = resync_every

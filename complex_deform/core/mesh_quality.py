@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import outline
+from .errors import InputError
 
 VISIBLE_ALPHA = 0.5 / 255  # below the faintest alpha above zero an 8-bit image stores (1/255)
 SLIVER_AREA = 1e-6  # of the mean triangle area
@@ -52,9 +53,9 @@ def visible_mask(alpha: np.ndarray, level: float = VISIBLE_ALPHA, close: int = 3
     """
     alpha = np.asarray(alpha)
     if alpha.ndim != 2 or alpha.size == 0:
-        raise ValueError(f"alpha: expected a non-empty 2D array, got shape {alpha.shape}")
+        raise InputError(f"alpha: expected a non-empty 2D array, got shape {alpha.shape}")
     if close < 0 or grow < 0:
-        raise ValueError(f"close and grow: must be 0 or more pixels, got {close} and {grow}")
+        raise InputError(f"close and grow: must be 0 or more pixels, got {close} and {grow}")
     mask = alpha > level
     if close:
         mask = _shrink(_grow(mask, close), close)

@@ -12,6 +12,7 @@ or None) and returns a ``binding.Deformer``.
 """
 
 from __future__ import annotations
+from .errors import InputError
 
 import importlib.util
 from dataclasses import dataclass
@@ -69,11 +70,11 @@ _registry: dict[str, MethodSpec] = {}
 
 def register(spec: MethodSpec) -> MethodSpec:
     if spec.key in _registry:
-        raise ValueError(f"a method {spec.key!r} is registered already")
+        raise InputError(f"a method {spec.key!r} is registered already")
     if any(other.number == spec.number for other in _registry.values()):
-        raise ValueError(f"method number {spec.number} is taken (it identifies stored settings)")
+        raise InputError(f"method number {spec.number} is taken (it identifies stored settings)")
     if spec.driven_by not in (CAGE, CONTROLS):
-        raise ValueError(f"driven_by must be {CAGE!r} or {CONTROLS!r}, not {spec.driven_by!r}")
+        raise InputError(f"driven_by must be {CAGE!r} or {CONTROLS!r}, not {spec.driven_by!r}")
     _registry[spec.key] = spec
     return spec
 
@@ -86,7 +87,7 @@ def get(key: str) -> MethodSpec:
     """The spec of ``key`` (a ValueError lists the known ones)."""
     found = _registry.get(key)
     if found is None:
-        raise ValueError(f"method must be one of {', '.join(_registry)}; got {key!r}")
+        raise InputError(f"method must be one of {', '.join(_registry)}; got {key!r}")
     return found
 
 

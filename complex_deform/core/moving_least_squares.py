@@ -181,7 +181,7 @@ class _Fit:
 def _finite(coefficients: np.ndarray, kind: str) -> np.ndarray:
     """The coefficients, or an error: a fit that failed is never silently replaced."""
     if not np.isfinite(coefficients).all():
-        raise ValueError(
+        raise InputError(
             f"MLS {kind}: the fit failed (non-finite coefficients) at some points; "
             "please report this with the control points"
         )

@@ -24,6 +24,7 @@ import heapq
 
 import numpy as np
 
+from .errors import InputError
 from .geometry import (
     _segments_intersect,
     boundary_distance,
@@ -302,7 +303,7 @@ def offset_region(loops: list[np.ndarray], margin: float, cells: int = 100) -> n
     returned.
     """
     if margin <= 0:
-        raise ValueError(f"margin: must be positive, got {margin}")
+        raise InputError(f"margin: must be positive, got {margin}")
     every = np.concatenate(loops)
     lo = complex(every.real.min(), every.imag.min())
     hi = complex(every.real.max(), every.imag.max())
@@ -322,7 +323,7 @@ def offset_region(loops: list[np.ndarray], margin: float, cells: int = 100) -> n
     # from two parts of the boundary meet) by up to about that much.
     found = [loop for loop in contours(-distance, -(margin + step / 2)) if signed_area(loop) > 0]
     if not found:
-        raise ValueError("offset: the region is empty")
+        raise InputError("offset: the region is empty")
     best = max(found, key=signed_area)
     return lo.real - pad + best.real * step + 1j * (lo.imag - pad + best.imag * step)
 
@@ -376,7 +377,7 @@ def enclosing_cage(loops: list[np.ndarray], points: np.ndarray, count: int, marg
     tried again.  Raises ``ValueError`` saying why when no attempt works.
     """
     if count < 3:
-        raise ValueError(f"count: a cage needs at least 3 points, got {count}")
+        raise InputError(f"count: a cage needs at least 3 points, got {count}")
     points = np.asarray(points, dtype=np.complex128)
     problem = ""
     for _ in range(attempts):
@@ -396,7 +397,7 @@ def enclosing_cage(loops: list[np.ndarray], points: np.ndarray, count: int, marg
                        f"{margin / 2:.4g} of a {count}-point cage even with a margin of {margin:.4g}; "
                        "ask for more points or a larger margin")
         margin *= grow
-    raise ValueError(f"cage: {problem}")
+    raise InputError(f"cage: {problem}")
 
 
 # --- meshes -----------------------------------------------------------------

@@ -30,6 +30,7 @@ from .cauchy_green_coordinates import CHUNK_ENTRIES, _coordinates_chunk, _deriva
 from .geometry import Cage, as_points, check_distinct, check_inside, make_cage
 from .sampling import boundary_samples, samples_count
 from .szego import QR_ENTRIES, _add_gram, exact_on, gram_solve, least_squares
+from .errors import InputError
 
 DEFAULT_SMOOTHNESS = 3e-5
 DEFAULT_SAMPLES_PER_EDGE = 4
@@ -41,16 +42,16 @@ def _derivative_indices(derivative_targets, p: int) -> np.ndarray:
     index = np.asarray(derivative_targets)
     if index.dtype == bool:
         if index.shape != (p,):
-            raise ValueError(f"derivative_targets: a mask needs {p} entries, got {index.shape}")
+            raise InputError(f"derivative_targets: a mask needs {p} entries, got {index.shape}")
         return np.flatnonzero(index)
     if index.size and not np.issubdtype(index.dtype, np.integer):
-        raise ValueError("derivative_targets: give control-point indices (ints) or a boolean mask")
+        raise InputError("derivative_targets: give control-point indices (ints) or a boolean mask")
     index = index.astype(np.int64).ravel()
     if index.size and (index.min() < -p or index.max() >= p):
-        raise ValueError(f"derivative_targets: indices must lie in 0..{p - 1}, got {index.tolist()}")
+        raise InputError(f"derivative_targets: indices must lie in 0..{p - 1}, got {index.tolist()}")
     index = np.mod(index, p)
     if np.unique(index).size != index.size:
-        raise ValueError("derivative_targets: each control point may be listed once")
+        raise InputError("derivative_targets: each control point may be listed once")
     return index
 
 
@@ -64,7 +65,7 @@ def fixed_rotations(fixed_angles):
     """
     angles = np.asarray(fixed_angles, dtype=np.float64).ravel()
     if np.isinf(angles).any():
-        raise ValueError("fixed_angles: angles must be finite (NaN means Auto, the rotation is free)")
+        raise InputError("fixed_angles: angles must be finite (NaN means Auto, the rotation is free)")
     fixed = ~np.isnan(angles)
     return fixed, np.exp(1j * angles[fixed])
 
@@ -73,10 +74,10 @@ def _positive_number(value, name: str, allow_zero: bool = False) -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+        raise InputError(f"{name} must be a number, got {value!r}") from None
     if not np.isfinite(number) or number < 0 or (number == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be a finite number {bound}, got {value!r}")
+        raise InputError(f"{name} must be a finite number {bound}, got {value!r}")
     return number
 
 
@@ -164,7 +165,7 @@ def p2p_correction(
     if exact:
         constraints = np.vstack([position_rows, derivative_rows])
         if constraints.shape[0] > n:
-            raise ValueError(
+            raise InputError(
                 f"exact pins: {constraints.shape[0]} constraints but only {n} cage "
                 "vertices; use fewer controls, a finer cage or turn Exact Pins off"
             )
@@ -174,7 +175,7 @@ def p2p_correction(
             N = _pinned_solution(constraints, _smoothness_rows(cage, samples_per_edge))
     else:
         if smoothness <= 0:
-            raise ValueError(
+            raise InputError(
                 "smoothness must be > 0 for soft constraints; "
                 "use exact=True to interpolate the control points exactly"
             )

@@ -43,6 +43,7 @@ from .binding import EXACT_PINS, SMOOTHNESS, CallableDeformer, _check_memory, _n
 from .cauchy_green_coordinates import TWO_PI_I, _coordinates_chunk, _derivative_chunk, _edge_logs, _vertex_limits, map_chunks
 from .geometry import BOUNDARY_TOL, boundary_projection, outside_error, winding_numbers
 from .p2p import DEFAULT_SMOOTHNESS, DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, _positive_number, _smoothness_rows
+from .errors import InputError
 
 DEFAULT_RIGIDITY = 0.05
 DEFAULT_SAMPLES = 400
@@ -128,7 +129,7 @@ def _mesh_matrices(cage, z, dtype, allow_outside):
 def _whole_number(value, name: str, least: int) -> int:
     number = _positive_number(value, name)
     if number != int(number) or number < least:
-        raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}")
+        raise InputError(f"{name} must be a whole number >= {least}, got {value!r}")
     return int(number)
 
 
@@ -241,7 +242,7 @@ def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothnes
     Xt = np.zeros((2 * n, p + q), complex)
     if exact:
         if p > 2 * n - 2:
-            raise ValueError(
+            raise InputError(
                 f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
                 "controls, a finer cage or turn exact pins off"
             )
@@ -458,7 +459,7 @@ class RigidDeformer(CallableDeformer):
             d = self._check_targets(d, self.n_derivatives, "derivatives")
         else:
             if derivatives is not None:
-                raise ValueError(
+                raise InputError(
                     "derivatives: this deformer was bound without derivative_targets; "
                     "rebind with derivative_targets (Fixed rotation) to constrain rotation"
                 )

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import Cage
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,7 @@ def samples_count(samples_per_edge) -> int:
     except (TypeError, ValueError):
         k = -1
     if k < 1 or k != samples_per_edge:
-        raise ValueError(f"samples_per_edge must be a positive whole number, got {samples_per_edge!r}")
+        raise InputError(f"samples_per_edge must be a positive whole number, got {samples_per_edge!r}")
     return k
 
 

@@ -185,3 +185,43 @@ def test_renamed_or_deleted_objects_free_their_matrices(scene, ext):
     for frame in (2, 3):
         scene.frame_set(frame)
     assert "Renamed" not in entries
+
+
+def test_a_bug_is_an_internal_error_reported_once_with_its_traceback(scene, capfd, ext):
+    """Not the artist's mistake: the status asks for a report, the console gets the traceback once."""
+    plane, cage, _collection, _empties = _setup(scene)
+    evaluate = ext.blender.evaluate
+    original = evaluate._mesh_local
+
+    def broken(*_args):
+        raise ZeroDivisionError("a bug")
+
+    evaluate._mesh_local = broken
+    try:
+        for frame in (2, 3, 4, 2):
+            scene.frame_set(frame)
+    finally:
+        evaluate._mesh_local = original
+    status = plane.complex_deform.last_error
+    assert status.lower().startswith("internal error") and "please report" in status and "a bug" in status
+    out = capfd.readouterr()
+    assert (out.out + out.err).count("Traceback") == 1  # once, not per frame
+    scene.frame_set(3)
+    assert plane.complex_deform.last_error == ""  # fixed: the next frame deforms again
+
+
+def test_an_input_error_from_the_core_is_the_artists_message_not_a_bug(scene, capfd, ext):
+    plane, cage, _collection, _empties = _setup(scene)
+    deformers = ext.blender.runtime.entry(plane.name, plane.complex_deform["cd_bind_id"]).deformers
+    core_error = ext.core.InputError("targets: expected 3 value(s), got 2")
+
+    class Refusing:
+        def deform(self, *_args):
+            raise core_error
+
+    for key in deformers:
+        deformers[key] = Refusing()
+    scene.frame_set(2)
+    status = plane.complex_deform.last_error
+    assert status.startswith("Cage or controls: expected 3") and "internal" not in status  # in scene terms
+    assert "Traceback" not in capfd.readouterr().out
