@@ -289,7 +289,7 @@ def update(obj, depsgraph) -> bool:
         written, changed = False, runtime.set_status(name, artist_message(problem))
         if changed and depsgraph.mode == "RENDER":
             print(f"complex_deform: '{name}' keeps its last shape in this render: {runtime.status(name)}")
-        runtime.entry(name, rest.bind_id(obj.complex_deform)).signature = None
+        runtime.entry(name, rest.bind_id(obj.complex_deform)).forget_last_write()
     except Exception as problem:  # noqa: BLE001 - a handler must never raise per frame
         written, changed = False, runtime.set_status(name, internal_error(problem))
     if changed:
@@ -308,7 +308,7 @@ def refresh(obj, context, force: bool = False) -> bool:
     if obj.type != "MESH" or not rest.is_bound(settings):
         return False
     if force:
-        runtime.entry(obj.name, rest.bind_id(settings)).signature = None
+        runtime.entry(obj.name, rest.bind_id(settings)).forget_last_write()
     return update(obj, context.evaluated_depsgraph_get())
 
 
@@ -436,13 +436,14 @@ def _update(obj, depsgraph) -> bool:
     # be stale (it is not re-evaluated when only ID properties change).
     live = settings
     if not live.enabled:
-        if item.signature == "disabled":
+        if item.showing_rest:
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
         item.written = scene_io.mesh_positions(mesh)
         overlay.refresh(obj, item, key=None)
-        item.signature = "disabled"
+        item.signature, item.showing_rest = None, True
         return True
+    item.showing_rest = False
     key, targets, derivatives, to_local, depths, signature = _inputs(obj, settings, live, item, depsgraph)
     if signature == item.signature:
         return False

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import core
+from .rest import Rest
 
 # Deformers kept per object for recently used settings (so scrubbing an
 # animated smoothness back and forth does not rebind every frame).
@@ -22,14 +23,19 @@ CACHE_PER_OBJECT = 4
 @dataclass
 class Entry:
     bind_id: str = ""
-    rest: object = None  # rest.Rest, loaded once per bind id
-    deformers: dict = field(default_factory=dict)  # settings key -> core Deformer
-    signature: object = None  # inputs of the last write, to skip redundant frames
+    rest: Rest | None = None  # loaded once per bind id
+    deformers: dict[tuple, core.Deformer] = field(default_factory=dict)  # by settings key
+    signature: tuple | None = None  # inputs of the last write, to skip redundant frames
+    showing_rest: bool = False  # Enabled is off and the rest shape was written
     status: str = ""
-    written: object = None  # (m, 3) float32 positions of the last write; None: take the mesh as it is
+    written: np.ndarray | None = None  # (m, 3) float32 positions of the last write; None: take the mesh as is
     to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
-    note: str = ""  # what the deformer said of the last frame (not an error), shown as the status
-    depth_weights: object = None  # (m, p) core.depth.influence at the rest positions, when a depth is set
+    note: str = ""  # what the deformer said of the last frame (not an error), shown as a notice
+    depth_weights: np.ndarray | None = None  # (m, p) core.depth.influence at the rest, once a Depth is set
+
+    def forget_last_write(self) -> None:
+        """The next update recomputes and writes, whatever it wrote last."""
+        self.signature, self.showing_rest = None, False
 
 
 _entries: dict[str, Entry] = {}
@@ -77,7 +83,7 @@ def forget(name: str) -> None:
 def forget_signatures() -> None:
     """Force the next update to recompute and rewrite every object (after undo)."""
     for item in _entries.values():
-        item.signature = None
+        item.forget_last_write()
         item.written = None  # undo restored other positions: they are the deformer's own
 
 

@@ -61,7 +61,6 @@ class Deformer:
     n_derivatives: int = 0
     rest_derivatives: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     bind_seconds: float = 0.0
-    params: dict = field(default_factory=dict)
     row_sum: float | None = None
 
     @property
@@ -297,7 +296,6 @@ def bind(
         derivative=derivative, params=params,
     )
     deformer.bind_seconds = time.perf_counter() - started
-    deformer.params = dict(params)
     return deformer
 
 

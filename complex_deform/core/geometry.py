@@ -212,10 +212,6 @@ class Cage:
         return signed_area(self.vertices)
 
     @property
-    def perimeter(self) -> float:
-        return float(np.abs(self.edges).sum())
-
-    @property
     def length(self) -> float:
         """The cage's characteristic length, sqrt(area), used to make parameters scale-free."""
         return float(np.sqrt(self.area))
