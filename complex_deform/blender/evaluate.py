@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import core
 from ..core import depth
-from . import overlay, rest, runtime, scene_io
+from . import frame_inputs, overlay, rest, runtime, scene_io
 from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
 from .scene_io import Fault
 
@@ -202,16 +202,16 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
         cage = settings.cage
         if cage is None:
             raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
-        problem = scene_io.cage_problem(cage)
+        problem = frame_inputs.cage_problem(cage)
         if problem:
             raise Fault(f"{problem}, then Rebind")
-        points = scene_io.cage_world(cage, depsgraph)
+        points = frame_inputs.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
         return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
     empties = _bound_empties(settings, data)
-    locations, matrices = scene_io.empties_world(empties, depsgraph)
+    locations, matrices = frame_inputs.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
     if method == "P2P" and live.use_control_rotation:
         derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
@@ -224,7 +224,7 @@ def _bound_empties(settings, data: rest.Rest) -> list:
     import bpy
 
     empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
-    now = scene_io.control_empties(settings.controls)
+    now = frame_inputs.control_empties(settings.controls)
     removed = [name for empty, name in zip(empties, data.control_names) if empty is None or empty not in now]
     added = [empty.name for empty in now if empty not in empties]
     if removed or added:
@@ -280,32 +280,31 @@ def refresh(obj, context, force: bool = False) -> bool:
     return update(obj, context.evaluated_depsgraph_get())
 
 
-def current_frame(settings, data: rest.Rest, depsgraph) -> np.ndarray:
-    """The binding's frame now: the cage object's current location and rotation.
+def _inputs(obj, settings, live, item, depsgraph):
+    """Everything the next write depends on, and a signature of it to skip repeats."""
+    key = settings_key(live)
+    frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
+    targets, derivatives = _targets(settings, live, item.rest, depsgraph, frame_inverse)
+    to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
+    depths = _control_depths(settings, item.rest)
+    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
+                 None if depths is None else depths.tobytes())
+    return key, targets, derivatives, to_local, depths, signature
+
+
+def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.ndarray]:
+    """The binding's frame now and its inverse: the cage object's current location and rotation.
 
     The plane is carried with the cage object (also when it tilts out of its
     plane); without a cage it stays in the frame it was bound in.
     """
     cage = settings.cage
-    if cage is None or not data.cage.size:
-        return data.frame
-    evaluated = cage.evaluated_get(depsgraph)
-    if not evaluated.is_evaluated:
-        return data.frame  # reading the cage reports why
-    return scene_io.rigid_frame(evaluated.matrix_world)
-
-
-def _inputs(obj, settings, live, item, depsgraph):
-    """Everything the next write depends on, and a signature of it to skip repeats."""
-    key = settings_key(live)
-    frame = current_frame(settings, item.rest, depsgraph)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame))
-    evaluated = obj.evaluated_get(depsgraph)
-    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ frame
-    depths = _control_depths(settings, item.rest)
-    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
-                 None if depths is None else depths.tobytes())
-    return key, targets, derivatives, to_local, depths, signature
+    matrix = None
+    if cage is not None and data.cage.size:
+        matrix = frame_inputs.matrix_world(cage, depsgraph, only_evaluated=True)
+    if matrix is None:  # no cage, or it is not evaluated here (reading the cage reports why)
+        return data.frame, frame_inputs.inverse_frame(data.frame)
+    return frame_inputs.rigid_frame(matrix)
 
 
 def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
@@ -314,8 +313,7 @@ def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
         return None
     import bpy
 
-    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
-    depths = np.array([0.0 if e is None else e.complex_deform.depth for e in empties])
+    depths = frame_inputs.depths(rest.bound_empties(settings, data.control_names, bpy.data.objects.get))
     return depths if depths.any() else None
 
 
@@ -447,8 +445,7 @@ def inputs_of(obj) -> set[int]:
     if settings.cage is not None:
         ids.update((settings.cage.session_uid, settings.cage.data.session_uid))
     if settings.controls is not None:
-        ids.add(settings.controls.session_uid)
-        ids.update(e.session_uid for e in settings.controls.all_objects)
+        ids.update(frame_inputs.control_ids(settings.controls))
     return ids
 
 
@@ -458,12 +455,15 @@ def update_scene(depsgraph, changed: set[int] | None = None) -> int:
 
     scene_objects = depsgraph.scene.objects
     written = 0
-    for obj in _bound_objects(bpy.data.objects):
-        if scene_objects.get(obj.name) is None:
-            continue
-        if changed is not None and not (changed & inputs_of(obj)):
-            continue
-        written += update(obj, depsgraph)
+    with frame_inputs.shared_reads(depsgraph):  # planes sharing a cage or Controls read them once
+        for obj in _bound_objects(bpy.data.objects):
+            if scene_objects.get(obj.name) is None:
+                continue
+            if changed is not None and not (changed & inputs_of(obj)):
+                continue
+            if update(obj, depsgraph):
+                frame_inputs.note_written(obj)
+                written += 1
     return written
 
 

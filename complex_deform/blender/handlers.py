@@ -8,7 +8,7 @@ per-object problems end up in the object's status.
 import bpy
 from bpy.app.handlers import persistent
 
-from . import evaluate, runtime
+from . import blas_threads, evaluate, frame_inputs, runtime
 
 _busy = False  # our own writes can trigger evaluation; never re-enter
 
@@ -53,11 +53,15 @@ def on_frame_change(scene, depsgraph):
 
 @_guarded
 def _run_update(depsgraph, only_changed):
-    evaluate.update_scene(depsgraph, _changed_ids(depsgraph) if only_changed else None)
+    if only_changed and frame_inputs.is_own_echo(depsgraph.updates):
+        return  # the re-evaluation our last write asked for: none of the inputs moved
+    with blas_threads.single_threaded():
+        evaluate.update_scene(depsgraph, _changed_ids(depsgraph) if only_changed else None)
 
 
 @persistent
 def on_load(*_args):
+    frame_inputs.forget_written()
     runtime.reset()  # matrices are rebuilt lazily from the rest data in the file
 
 
@@ -67,6 +71,7 @@ def on_undo(*_args):
     # last-written signatures no longer describe the meshes.
     runtime.invalidate_registry()
     runtime.forget_signatures()
+    frame_inputs.forget_written()
 
 
 HANDLERS = (

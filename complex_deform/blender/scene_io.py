@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from mathutils import Matrix
 
+from ..core import bezier
+
 
 class Fault(Exception):
     """A scene problem an artist can fix; its message says what and how."""
@@ -83,6 +85,8 @@ def not_evaluated(obj, depsgraph, role: str, fix: str) -> Fault:
 def cage_world(cage, depsgraph) -> np.ndarray:
     """The evaluated cage (hooks, shape keys, animation applied) as a world-space polyline ``(n, 3)``."""
     evaluated = cage.evaluated_get(depsgraph)
+    if evaluated.is_evaluated and _points_are_exact(cage, depsgraph):
+        return transform(as_array(evaluated.matrix_world), _spline_polyline(evaluated.data.splines[0]))
     mesh = evaluated.to_mesh() if evaluated.is_evaluated else None
     if mesh is None:
         raise not_evaluated(cage, depsgraph, "cage", "link it back, or pick another cage and Rebind")
@@ -97,6 +101,67 @@ def cage_world(cage, depsgraph) -> np.ndarray:
     finally:
         evaluated.to_mesh_clear()
     return transform(as_array(evaluated.matrix_world), co.reshape(-1, 3).astype(np.float64))
+
+
+def _points_are_exact(cage, depsgraph) -> bool:
+    """True when the evaluated curve's own points give what ``to_mesh`` would (no evaluation needed).
+
+    Anything that moves points during evaluation takes the evaluated path:
+    modifiers (hooks, Geometry Nodes), shape keys, a deforming parent
+    (armature or lattice: a virtual modifier), Edit Mode (the edit points are
+    not in the spline data yet), an Offset, a separate render resolution.
+    """
+    curve = cage.data
+    if cage.mode == "EDIT" or len(cage.modifiers) or curve.shape_keys is not None or curve.offset:
+        return False
+    splines = curve.splines
+    if len(splines) != 1 or not splines[0].use_cyclic_u or splines[0].type not in {"POLY", "BEZIER"}:
+        return False  # to_mesh says what is wrong
+    if cage.parent is not None and cage.parent_type in {"ARMATURE", "LATTICE"}:
+        return False
+    return not (depsgraph.mode == "RENDER" and curve.render_resolution_u
+                and splines[0].type == "BEZIER")
+
+
+_VECTOR = None  # the Vector handle type's enum value, looked up once
+_BEZIER_MAPS: dict[tuple, np.ndarray] = {}  # (points, resolution, straight segments) -> bezier.evaluation_matrix
+
+
+def _spline_polyline(spline) -> np.ndarray:
+    """The points Blender evaluates a Poly or cyclic Bézier spline to, ``(k, 3)`` in the object's space."""
+    if spline.type == "POLY":
+        co = np.empty(len(spline.points) * 4, dtype=np.float32)
+        spline.points.foreach_get("co", co)
+        return co.reshape(-1, 4)[:, :3].astype(np.float64)
+    points = spline.bezier_points
+    n = len(points)
+    controls = np.empty((n, 3, 3), dtype=np.float32)  # per point: left handle, point, right handle
+    for index, attribute in enumerate(("handle_left", "co", "handle_right")):
+        flat = np.empty(n * 3, dtype=np.float32)
+        points.foreach_get(attribute, flat)
+        controls[:, index] = flat.reshape(-1, 3)
+    left, right = np.empty(n, dtype=np.int32), np.empty(n, dtype=np.int32)
+    points.foreach_get("handle_left_type", left)
+    points.foreach_get("handle_right_type", right)
+    vector = _vector_handle_value()
+    straight = (right == vector) & (np.roll(left, -1) == vector)  # segment i: point i to point i + 1
+    key = (n, spline.resolution_u, straight.tobytes())
+    matrix = _BEZIER_MAPS.get(key)
+    if matrix is None:
+        if len(_BEZIER_MAPS) > 32:
+            _BEZIER_MAPS.clear()
+        matrix = _BEZIER_MAPS[key] = bezier.evaluation_matrix(n, spline.resolution_u, True, straight)
+    return matrix @ controls.reshape(-1, 3).astype(np.float64)
+
+
+def _vector_handle_value() -> int:
+    global _VECTOR
+    if _VECTOR is None:
+        import bpy
+
+        items = bpy.types.BezierSplinePoint.bl_rna.properties["handle_right_type"].enum_items
+        _VECTOR = items["VECTOR"].value
+    return _VECTOR
 
 
 # --- control empties ------------------------------------------------------

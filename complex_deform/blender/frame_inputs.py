@@ -1,0 +1,178 @@
+"""A frame's inputs read once per depsgraph update, however many planes share them.
+
+Twenty planes of a layered character share one cage and one Controls
+collection: the cage's points, the empties' matrices, the collection's
+members and the checks on them are the same for all twenty within one
+update.  ``update_scene`` opens a *pass* (``shared_reads``) and every read
+below is kept for the rest of that pass; outside a pass (bind, a settings
+refresh) each call reads afresh.  Failed reads are not kept: each plane
+reports its own problem.
+
+Transforms that depend only on a pose (the binding's rigid frame, its
+inverse, the plane's object-to-frame matrix) are kept across updates, keyed
+by the matrices' bytes, so a still cage or plane costs a dictionary lookup.
+
+``note_written``/``is_own_echo`` let the handler skip the update that our own
+vertex write triggers (it carries only the meshes we wrote).
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+
+from . import scene_io
+
+_pass: dict | None = None  # reads of the current update_scene pass, keyed by what was read
+_MISSING = object()
+
+
+@contextmanager
+def shared_reads(depsgraph):
+    """Keep this depsgraph's reads until the block ends."""
+    global _pass
+    outer = _pass
+    _pass = {"depsgraph": depsgraph.as_pointer()}
+    try:
+        yield
+    finally:
+        _pass = outer
+
+
+def _memo(key: tuple, depsgraph, read):
+    cache = _pass
+    if cache is None or (depsgraph is not None and cache["depsgraph"] != depsgraph.as_pointer()):
+        return read()
+    found = cache.get(key, _MISSING)
+    if found is _MISSING:
+        found = cache[key] = read()
+    return found
+
+
+# --- the shared inputs ------------------------------------------------------
+
+def cage_problem(cage) -> str | None:
+    if cage is None:
+        return scene_io.cage_problem(cage)
+    return _memo(("problem", cage.session_uid), None, lambda: scene_io.cage_problem(cage))
+
+
+def cage_world(cage, depsgraph) -> np.ndarray:
+    """``scene_io.cage_world``, once per pass (do not modify the array)."""
+    return _memo(("cage", cage.session_uid), depsgraph, lambda: scene_io.cage_world(cage, depsgraph))
+
+
+def control_empties(collection) -> list:
+    if collection is None:
+        return []
+    return _memo(("controls", collection.session_uid), None, lambda: scene_io.control_empties(collection))
+
+
+def control_ids(collection) -> frozenset:
+    """Session ids of ``collection`` and every object in it (what can move its controls)."""
+    def read():
+        return frozenset([collection.session_uid, *(o.session_uid for o in collection.all_objects)])
+    return _memo(("control ids", collection.session_uid), None, read)
+
+
+def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
+    """``scene_io.empties_world``, once per pass for the same empties."""
+    key = ("empties", tuple(None if e is None else e.session_uid for e in empties))
+    return _memo(key, depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
+
+
+def depths(empties) -> np.ndarray:
+    """The empties' Depth values (0 for a deleted one)."""
+    key = ("depths", tuple(None if e is None else e.session_uid for e in empties))
+    return _memo(key, None, lambda: np.array([0.0 if e is None else e.complex_deform.depth for e in empties]))
+
+
+def matrix_world(obj, depsgraph, only_evaluated: bool = False) -> np.ndarray | None:
+    """The evaluated object's world matrix as a 4x4 array (``only_evaluated``: None if it is not in
+    ``depsgraph``)."""
+    def read():
+        evaluated = obj.evaluated_get(depsgraph)
+        return scene_io.as_array(evaluated.matrix_world), evaluated.is_evaluated
+    matrix, evaluated = _memo(("matrix", obj.session_uid), depsgraph, read)
+    return None if only_evaluated and not evaluated else matrix
+
+
+# --- transforms per pose ----------------------------------------------------
+
+_POSES = 256  # kept transforms (a few per bound plane)
+_frames: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+_to_local: dict[bytes, np.ndarray] = {}
+
+
+def _remember(cache: dict, key: bytes, value):
+    if len(cache) >= _POSES:
+        cache.clear()
+    cache[key] = value
+    return value
+
+
+def rigid_frame(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rigid frame (location and rotation) of a world ``matrix`` and its inverse, per pose."""
+    key = matrix.tobytes()
+    found = _frames.get(key)
+    if found is None:
+        from mathutils import Matrix
+
+        frame = scene_io.rigid_frame(Matrix(matrix.tolist()))
+        found = _remember(_frames, key, (frame, np.linalg.inv(frame)))
+    return found
+
+
+def inverse_frame(frame: np.ndarray) -> np.ndarray:
+    """The inverse of a binding frame (a stored one: bind time's), per pose."""
+    key = frame.tobytes()
+    found = _frames.get(key)
+    if found is None:
+        found = _remember(_frames, key, (frame, np.linalg.inv(frame)))
+    return found[1]
+
+
+def to_local(object_matrix: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """``inverse(object_matrix) @ frame``: binding frame to the plane's object space, per pose."""
+    key = object_matrix.tobytes() + frame.tobytes()
+    found = _to_local.get(key)
+    if found is None:
+        found = _remember(_to_local, key, np.linalg.inv(object_matrix) @ frame)
+    return found
+
+
+# --- our own writes ---------------------------------------------------------
+
+_written: set[int] = set()  # session ids of the meshes written since the last update
+
+
+def note_written(obj) -> None:
+    _written.add(obj.data.session_uid)
+
+
+def forget_written() -> None:
+    _written.clear()
+
+
+def is_own_echo(updates) -> bool:
+    """True when ``updates`` (a depsgraph's) hold only the geometry of meshes we just wrote.
+
+    That update follows every write of ours; nothing an input could have
+    moved is in it.  The record is consumed by the first update after a write.
+    """
+    if not _written:
+        return False
+    import bpy
+
+    written = set(_written)
+    _written.clear()
+    for update in updates:
+        original = update.id.original
+        if original.session_uid in written:
+            continue
+        if isinstance(original, bpy.types.Object) and original.type == "MESH" and \
+                original.data.session_uid in written and not update.is_updated_transform:
+            continue  # the object of a written mesh: its geometry changed, it did not move
+        return False
+    return True
