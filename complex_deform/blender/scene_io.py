@@ -111,6 +111,8 @@ def _points_are_exact(cage, depsgraph) -> bool:
     (armature or lattice: a virtual modifier), Edit Mode (the edit points are
     not in the spline data yet), an Offset, a separate render resolution.
     """
+    if cage.type != "CURVE" or not _geometry_evaluated(cage, depsgraph):
+        return False  # to_mesh says what is wrong
     curve = cage.data
     if cage.mode == "EDIT" or len(cage.modifiers) or curve.shape_keys is not None or curve.offset:
         return False
@@ -121,6 +123,19 @@ def _points_are_exact(cage, depsgraph) -> bool:
         return False
     return not (depsgraph.mode == "RENDER" and curve.render_resolution_u
                 and splines[0].type == "BEZIER")
+
+
+def _geometry_evaluated(obj, depsgraph) -> bool:
+    """Whether ``depsgraph`` evaluates ``obj``'s geometry (``to_mesh`` gives None where it does not).
+
+    An object only referenced by a setting (unlinked, in an excluded collection) or disabled in
+    viewports (renders) is in the depsgraph without geometry.
+    """
+    if depsgraph.view_layer_eval.objects.get(obj.name) is None:
+        return False
+    if depsgraph.mode == "RENDER":
+        return not hidden_from_render(obj)
+    return not (obj.hide_viewport or any(collection.hide_viewport for collection in obj.users_collection))
 
 
 _VECTOR = None  # the Vector handle type's enum value, looked up once
