@@ -10,7 +10,10 @@ prism.  Frames alternate: move our inputs and let the depsgraph evaluate
 points and evaluate.  "playback": every cage point or empty moves;
 "edit": one of them moves (an artist dragging).  Medians of ``--frames``
 frames per contender; ratio = Mesh Deform's median / ours (above 1: we are
-faster).  Groups of rows:
+faster).  "handler CPU": the main thread's CPU time inside the depsgraph
+handlers during our playback frames (our Python alone, immune to the
+scheduling delays a loaded machine adds to the wall-clock medians).  Groups
+of rows:
 
 - artist: what Add Cage gives (4096 vertices, 24-point cage, 6 controls), every method;
 - paper:  12321 vertices, 272-point cage, 26 controls, every method;
@@ -178,6 +181,35 @@ def build(case: Case):
     return move_ours, move_prism
 
 
+class HandlerClock:
+    """CPU time of the main thread between a probe before and one after the other depsgraph handlers."""
+
+    def __init__(self):
+        self.spent = 0.0
+        self._started = 0.0
+
+    def __enter__(self):
+        handlers = bpy.app.handlers.depsgraph_update_post
+        handlers.insert(0, self._start)
+        handlers.append(self._stop)
+        return self
+
+    def __exit__(self, *_exc):
+        handlers = bpy.app.handlers.depsgraph_update_post
+        handlers.remove(self._start)
+        handlers.remove(self._stop)
+
+    def _start(self, *_args):
+        self._started = time.thread_time()
+
+    def _stop(self, *_args):
+        self.spent += time.thread_time() - self._started
+
+    def take(self) -> float:
+        spent, self.spent = self.spent, 0.0
+        return spent
+
+
 def timed_update() -> float:
     started = time.perf_counter()
     bpy.context.view_layer.update()
@@ -187,17 +219,22 @@ def timed_update() -> float:
 def measure(case: Case, frames: int) -> dict:
     move_ours, move_prism = build(case)
     result = {}
-    for kind, all_of_them in (("playback", True), ("edit", False)):
-        ours, theirs = [], []
-        for step in range(frames + 2):  # two warm-up frames
-            move_ours(step, all_of_them)
-            t_ours = timed_update()
-            move_prism(step, all_of_them)
-            t_theirs = timed_update()
-            if step >= 2:
-                ours.append(t_ours)
-                theirs.append(t_theirs)
-        result[kind] = (1e3 * statistics.median(ours), 1e3 * statistics.median(theirs))
+    with HandlerClock() as clock:
+        for kind, all_of_them in (("playback", True), ("edit", False)):
+            ours, theirs, cpu = [], [], []
+            for step in range(frames + 2):  # two warm-up frames
+                move_ours(step, all_of_them)
+                clock.take()
+                t_ours = timed_update()
+                t_cpu = clock.take()
+                move_prism(step, all_of_them)
+                t_theirs = timed_update()
+                if step >= 2:
+                    ours.append(t_ours)
+                    theirs.append(t_theirs)
+                    cpu.append(t_cpu)
+            result[kind] = (1e3 * statistics.median(ours), 1e3 * statistics.median(theirs),
+                            1e3 * statistics.median(cpu))
     errors = [o.complex_deform.last_error for o in bpy.data.objects if o.type == "MESH"
               and o.complex_deform.is_bound and o.complex_deform.last_error]
     assert not errors, errors
@@ -237,12 +274,13 @@ def main() -> None:
     print(f"Blender {bpy.app.version_string}; medians of {args.frames} interleaved frames; "
           "ratio = Mesh Deform / ours")
     print(f"{'group':<7}{'method':<15}{'verts':>7}{'cage':>11}{'ctl':>4}{'planes':>7}"
-          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}")
+          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}{'handler CPU':>12}")
     for case in cases(set(args.only.split(","))):
-        (play, md_play), (edit, md_edit) = measure(case, args.frames).values()
+        (play, md_play, cpu), (edit, md_edit, _) = measure(case, args.frames).values()
         cage = f"{case.cage_points} {case.cage_type.lower()}"
         print(f"{case.group:<7}{case.method:<15}{case.vertices:>7}{cage:>11}{case.controls:>4}{case.planes:>7}"
-              f"{play:>9.3f}{md_play:>8.3f}{md_play / play:>7.2f}{edit:>9.3f}{md_edit:>8.3f}{md_edit / edit:>7.2f}",
+              f"{play:>9.3f}{md_play:>8.3f}{md_play / play:>7.2f}{edit:>9.3f}{md_edit:>8.3f}{md_edit / edit:>7.2f}"
+              f"{cpu:>12.3f}",
               flush=True)
 
 

@@ -223,7 +223,7 @@ def _bound_empties(settings, data: rest.Rest) -> list:
     which were removed from Controls or added to it since."""
     import bpy
 
-    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
+    empties = frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get)
     now = frame_inputs.control_empties(settings.controls)
     removed = [name for empty, name in zip(empties, data.control_names) if empty is None or empty not in now]
     added = [empty.name for empty in now if empty not in empties]
@@ -313,7 +313,7 @@ def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
         return None
     import bpy
 
-    depths = frame_inputs.depths(rest.bound_empties(settings, data.control_names, bpy.data.objects.get))
+    depths = frame_inputs.depths(frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get))
     return depths if depths.any() else None
 
 

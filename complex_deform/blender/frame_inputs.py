@@ -22,7 +22,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from . import scene_io
+from . import rest, scene_io
 
 _pass: dict | None = None  # reads of the current update_scene pass, keyed by what was read
 _MISSING = object()
@@ -74,6 +74,12 @@ def control_ids(collection) -> frozenset:
     def read():
         return frozenset([collection.session_uid, *(o.session_uid for o in collection.all_objects)])
     return _memo(("control ids", collection.session_uid), None, read)
+
+
+def bound_empties(settings, control_names: list[str], by_name) -> list:
+    """``rest.bound_empties`` of one object's settings, once per pass (its targets and its depths use it)."""
+    key = ("bound", settings.id_data.session_uid)
+    return _memo(key, None, lambda: rest.bound_empties(settings, control_names, by_name))
 
 
 def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
