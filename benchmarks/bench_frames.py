@@ -1,6 +1,6 @@
 """Frame cost against Blender's Mesh Deform, interleaved in one process, over sizes an artist meets.
 
-    .venv/bin/python benchmarks/bench_frames.py [--frames 40] [--only artist,paper,planes,sizes]
+    .venv/bin/python benchmarks/bench_frames.py [--frames 40] [--only artist,paper,planes,sizes] [--vertices 4096]
 
 Each row builds one scene holding both contenders: our plane(s) bound to a
 cage curve or to control empties, and a twin plane with a Mesh Deform
@@ -246,7 +246,7 @@ def methods() -> list[str]:
     return [item.identifier for item in settings.properties["method"].enum_items]
 
 
-def cases(groups: set[str]) -> list[Case]:
+def cases(groups: set[str], vertices_only: set[int] | None = None) -> list[Case]:
     rows = []
     if "artist" in groups:
         rows += [Case("artist", m, 4096, 24, controls=6) for m in methods()]
@@ -256,7 +256,7 @@ def cases(groups: set[str]) -> list[Case]:
         rows += [Case("planes", m, 4096, 24, controls=6, planes=p) for m in ("P2P", "CAUCHY_GREEN")
                  for p in (1, 10, 20)]
     if "sizes" in groups:
-        for vertices in GRID_SIDE:
+        for vertices in (v for v in GRID_SIDE if vertices_only is None or v in vertices_only):
             for points in (24, 72, 272):
                 for kind in ("POLY", "BEZIER"):
                     if vertices == 250000 and (points != 24 or kind != "POLY"):
@@ -269,13 +269,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=40)
     parser.add_argument("--only", default="artist,paper,planes,sizes", help="comma-separated groups")
+    parser.add_argument("--vertices", default="", help="comma-separated vertex counts: limit the sizes group to them")
     args = parser.parse_args()
     blender_env.install_extension()
     print(f"Blender {bpy.app.version_string}; medians of {args.frames} interleaved frames; "
           "ratio = Mesh Deform / ours")
     print(f"{'group':<7}{'method':<15}{'verts':>7}{'cage':>11}{'ctl':>4}{'planes':>7}"
           f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}{'handler CPU':>12}")
-    for case in cases(set(args.only.split(","))):
+    vertices_only = {int(v) for v in args.vertices.split(",")} if args.vertices else None
+    for case in cases(set(args.only.split(",")), vertices_only):
         (play, md_play, cpu), (edit, md_edit, _) = measure(case, args.frames).values()
         cage = f"{case.cage_points} {case.cage_type.lower()}"
         print(f"{case.group:<7}{case.method:<15}{case.vertices:>7}{cage:>11}{case.controls:>4}{case.planes:>7}"
