@@ -24,6 +24,7 @@ of rows:
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
 import sys
 import time
@@ -242,8 +243,9 @@ def measure(case: Case, frames: int) -> dict:
 
 
 def methods() -> list[str]:
-    settings = bpy.types.Object.bl_rna.properties["complex_deform"].fixed_type
-    return [item.identifier for item in settings.properties["method"].enum_items]
+    """Every Method the installed extension offers (its list is built by a function: read that)."""
+    properties = importlib.import_module(f"{blender_env.EXTENSION_MODULE}.blender.properties")
+    return [item[0] for item in properties.method_items()]
 
 
 def cases(groups: set[str], vertices_only: set[int] | None = None) -> list[Case]:

@@ -7,39 +7,34 @@ cache, in the binding's frame (see ``scene_io``).
 
 from __future__ import annotations
 
-import importlib.util
 import time
 
 import numpy as np
 
 from .. import core
-from ..core import depth
-from . import frame_inputs, overlay, rest, runtime, scene_io
-from .properties import CAGE_METHODS, CONTROL_METHODS, METHOD_ITEMS
+from ..core import depth, methods
+from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
+from ..core.methods import CAGE, CONTROLS
+from .properties import method_spec
 from .scene_io import Fault
 
-# Methods whose cage is only used to check that the controls are inside it.
-CAGE_OPTIONAL = CONTROL_METHODS - CAGE_METHODS
+
+def settings_key(settings, empties=None) -> tuple:
+    """The settings a deformer depends on (other than the rest data): the method, its parameters'
+    values and, where the method takes it, which control ``empties`` have a Fixed rotation
+    (default: the empties in Controls now)."""
+    spec = method_spec(settings)
+    values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
+    if not spec.takes_control_rotation:
+        return (settings.method, *values)
+    if empties is None:
+        empties = scene_io.control_empties(settings.controls)
+    return (settings.method, *values, tuple(_rotation_fixed(empty) for empty in empties))
 
 
-def scipy_available() -> bool:
-    return importlib.util.find_spec("scipy") is not None
-
-
-def _label(method: str) -> str:
-    return next(label for key, label, _ in METHOD_ITEMS if key == method)
-
-
-def core_method(method: str) -> str:
-    return method.lower()
-
-
-def settings_key(settings) -> tuple:
-    """The settings a deformer depends on (other than the rest data)."""
-    method = settings.method
-    if method != "P2P":
-        return (method,)
-    return (method, float(settings.smoothness), bool(settings.exact_pins), bool(settings.use_control_rotation))
+def _rotation_fixed(empty) -> bool:
+    """A control whose rotation about the plane's normal is imposed (Fixed), not chosen by the map (Auto)."""
+    return empty is not None and empty.complex_deform.rotation == "FIXED"
 
 
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
@@ -47,26 +42,25 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
 
     ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
     """
-    method = key[0]
+    spec = methods.by_blender_id(key[0])
     xy = scene_io.to_plane(data.xyz)
-    if method == "HARMONIC" and not scipy_available():
-        raise ValueError("the Harmonic method needs SciPy, which this Blender does not include; "
-                         "pick Mean Value (the closest baseline) or a conformal method")
-    if method in CONTROL_METHODS and data.controls.size == 0:
-        raise ValueError(f"the {_label(method)} method needs control empties: "
+    if not spec.available:
+        raise ValueError(f"the {spec.label} method needs {spec.requires}, which this Blender does not include; "
+                         "pick another Method")
+    if spec.driven_by == CONTROLS and data.controls.size == 0:
+        raise ValueError(f"the {spec.label} method needs control empties: "
                          "put empties in the Controls collection and rebind")
-    if method in CAGE_METHODS and data.cage.size == 0:
-        raise ValueError(f"the {_label(method)} method needs a cage curve: set Cage and rebind")
-    if method in CAGE_METHODS - CONTROL_METHODS:
-        return core.bind(core_method(method), data.cage, xy, derivative=derivative)
+    if spec.needs_cage and data.cage.size == 0:
+        raise ValueError(f"the {spec.label} method needs a cage curve: set Cage and rebind")
+    budget = preferences.memory_limit_bytes()
+    if spec.driven_by == CAGE:
+        return core.bind(spec.key, data.cage, xy, derivative=derivative, memory_limit=budget)
+    values = key[1:1 + len(spec.parameters)]
+    params = {parameter.name: value for parameter, value in zip(spec.parameters, values)}
+    if spec.takes_control_rotation and any(key[-1]):
+        params["derivative_targets"] = np.array(key[-1], bool)
     cage = data.cage if data.cage.size else None
-    params = {}
-    if method == "P2P":
-        _, smoothness, exact, use_rotation = key
-        params = {"smoothness": smoothness, "exact": exact}
-        if use_rotation:
-            params["derivative_targets"] = list(range(data.controls.size))
-    return core.bind(core_method(method), cage, xy, data.controls, derivative=derivative, **params)
+    return core.bind(spec.key, cage, xy, data.controls, derivative=derivative, memory_limit=budget, **params)
 
 
 # --- bind -------------------------------------------------------------------
@@ -82,21 +76,24 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
     if obj.mode == "EDIT":
         raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    linked = guards.linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared)
     settings = obj.complex_deform
-    method = settings.method
+    spec = method_spec(settings)
     cage = settings.cage
-    if method in CAGE_METHODS or cage is not None:
+    if spec.needs_cage or cage is not None:
         problem = scene_io.cage_problem(cage)
         if problem:
             raise Fault(problem)
     empties = scene_io.control_empties(settings.controls)
-    if method in CONTROL_METHODS and not empties:
+    if spec.driven_by == CONTROLS and not empties:
         where = "no Controls collection is set" if settings.controls is None else \
             f"the collection '{settings.controls.name}' holds no empties"
-        raise Fault(f"{where}: the {_label(method)} method is driven by empties; "
+        raise Fault(f"{where}: the {spec.label} method is driven by empties; "
                     "add empties inside the cage to a collection and pick it in Controls")
 
     mesh = obj.data
@@ -118,7 +115,10 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
 
     cage_xy = np.zeros(0, complex)
     if cage is not None:
-        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, scene_io.cage_world(cage, depsgraph)))
+        _check_cage_scale(cage, depsgraph)
+        world = scene_io.cage_world(cage, depsgraph)
+        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, world))
+        _check_cage_area(cage, world, cage_xy)
     controls = axes = np.zeros(0, complex)
     if empties:
         locations, matrices = scene_io.empties_world(empties, depsgraph)
@@ -131,9 +131,26 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         axes=axes, control_names=[e.name for e in empties], keys=keys,
     )
     started = time.perf_counter()
-    deformer = build_deformer(data, settings_key(settings))
+    deformer = build_deformer(data, settings_key(settings, empties))
     data.seconds = time.perf_counter() - started
     return data, deformer
+
+
+def _check_cage_scale(cage, depsgraph) -> None:
+    """A cage object scaled to zero in its plane would collapse the mesh onto a point or a line."""
+    matrix = scene_io.as_array(cage.evaluated_get(depsgraph).matrix_world)[:3, :2]
+    if np.linalg.svd(matrix, compute_uv=False)[-1] <= 1e-9 * max(np.abs(matrix).max(), 1e-300):
+        raise Fault(f"the cage '{cage.name}' is scaled to zero (its Scale in X or Y is 0): "
+                    "give it a non-zero Scale")
+
+
+def _check_cage_area(cage, world: np.ndarray, in_plane: np.ndarray) -> None:
+    """A cage whose points lie on a line of its XY plane (seen edge-on) encloses no area."""
+    extent = np.ptp(world, axis=0).max() if world.size else 0.0
+    doubled = np.sum((np.conj(in_plane) * np.roll(in_plane, -1)).imag) if in_plane.size else 0.0
+    if abs(doubled) <= 1e-9 * extent * extent:
+        raise Fault(f"cage curve: the cage '{cage.name}' has zero area in its own XY plane (it is seen "
+                    "edge-on, or its points are on a line): draw it in the curve's XY plane around the mesh")
 
 
 def bind(obj, depsgraph) -> rest.Rest:
@@ -146,22 +163,38 @@ def bind(obj, depsgraph) -> rest.Rest:
         scene_io.restore_positions(obj.data, data.positions, data.keys)
     item = runtime.entry(obj.name, data.bind_id)
     item.rest = data
-    runtime.deformer(item, settings_key(settings), lambda: core.live(deformer))
+    runtime.deformer(item, settings_key(settings, scene_io.control_empties(settings.controls)),
+                     lambda: core.live(deformer))
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
     item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
+    item.written = scene_io.mesh_positions(obj.data)
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
     return data
 
 
 def unbind(obj) -> str:
-    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''."""
+    """Restore the rest shape bit for bit and forget the binding; returns a warning or ''.
+
+    Always succeeds: what cannot be restored (a linked mesh, damaged rest
+    data, changed topology) is left as it is and named in the warning.
+    """
     settings = obj.complex_deform
     warning = ""
-    if rest.is_bound(settings):
-        data = rest.load(settings)
-        if data.n_vertices == len(obj.data.vertices):
+    linked = guards.linked_problem(obj)
+    if linked:
+        warning = f"its rest shape was not restored: {linked[0].lower() + linked[1:]}"
+    elif rest.is_bound(settings):
+        try:
+            data = rest.load(settings)
+        except (KeyError, ValueError, TypeError) as problem:
+            data = None
+            warning = (f"its stored rest data is damaged ({type(problem).__name__}: {problem}); the mesh was "
+                       "left as it is (the rest shape could not be restored)")
+        if data is None:
+            pass
+        elif data.n_vertices == len(obj.data.vertices):
             untouched = scene_io.restore_positions(obj.data, data.positions, data.keys)
             if untouched:
                 warning = (f"the shape keys {', '.join(untouched)} were added after bind and were left as "
@@ -170,7 +203,8 @@ def unbind(obj) -> str:
             warning = (f"the mesh has {len(obj.data.vertices)} vertices but was bound with {data.n_vertices}; "
                        "its rest positions could not be restored")
     rest.clear(settings)
-    overlay.remove(obj.data)  # an unbound mesh has no map to show
+    if not linked:
+        overlay.remove(obj.data)  # an unbound mesh has no map to show
     runtime.forget(obj.name)
     runtime.set_status(obj.name, "")
     return warning
@@ -190,31 +224,32 @@ def _deformation_input(mesh, positions, keys):
     return keys[shape_keys.reference_key.name]
 
 
-def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse):
+def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed):
     """Current targets (and derivative targets) in the rest frame.
 
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
     """
-    method = live.method
+    spec = method_spec(live)
     derivatives = None
-    if method in CAGE_METHODS - CONTROL_METHODS:
+    if spec.driven_by == CAGE:
         cage = settings.cage
         if cage is None:
             raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
         problem = frame_inputs.cage_problem(cage)
         if problem:
             raise Fault(f"{problem}, then Rebind")
+        frame_inputs.per_pose(("scale", cage.session_uid), frame_inputs.matrix_world(cage, depsgraph),
+                              lambda: _check_cage_scale(cage, depsgraph))
         points = frame_inputs.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
         return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
-    empties = _bound_empties(settings, data)
     locations, matrices = frame_inputs.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
-    if method == "P2P" and live.use_control_rotation:
-        derivatives = scene_io.plane_axes(frame_inverse, matrices) / data.axes
+    if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
+        derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
     return targets, derivatives
 
 
@@ -251,7 +286,8 @@ def update(obj, depsgraph) -> bool:
     name = obj.name
     try:
         written = _update(obj, depsgraph)
-        changed = runtime.set_status(name, "")
+        # What the method said of the last frame it computed (P2P Rigid: a pose kept fold-free), else nothing.
+        changed = runtime.set_status(name, runtime.entry(name, rest.bind_id(obj.complex_deform)).note)
     except (Fault, ValueError) as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
         if changed and depsgraph.mode == "RENDER":
@@ -280,18 +316,6 @@ def refresh(obj, context, force: bool = False) -> bool:
     return update(obj, context.evaluated_depsgraph_get())
 
 
-def _inputs(obj, settings, live, item, depsgraph):
-    """Everything the next write depends on, and a signature of it to skip repeats."""
-    key = settings_key(live)
-    frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, frame_inverse)
-    to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
-    depths = _control_depths(settings, item.rest)
-    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
-                 None if depths is None else depths.tobytes())
-    return key, targets, derivatives, to_local, depths, signature
-
-
 def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     """The binding's frame now and its inverse: the cage object's current location and rotation.
 
@@ -305,6 +329,21 @@ def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.nda
     if matrix is None:  # no cage, or it is not evaluated here (reading the cage reports why)
         return data.frame, frame_inputs.inverse_frame(data.frame)
     return frame_inputs.rigid_frame(matrix)
+
+
+def _inputs(obj, settings, live, item, depsgraph):
+    """Everything the next write depends on, and a signature of it to skip repeats."""
+    spec = method_spec(live)
+    empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
+    key = settings_key(live, empties)
+    fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
+    frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
+    targets, derivatives = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed)
+    to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
+    depths = _control_depths(settings, item.rest)
+    signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
+                 None if depths is None else depths.tobytes())
+    return key, targets, derivatives, to_local, depths, signature
 
 
 def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
@@ -375,8 +414,11 @@ def _update(obj, depsgraph) -> bool:
     item, data = _rest_for(obj, settings)
     mesh = obj.data
     if obj.mode == "EDIT":
-        raise Fault(f"paused while '{obj.name}' is in Edit Mode; vertex edits made now are not kept "
-                    "(the rest shape was stored at bind): to reshape the mesh, Unbind, edit, then Bind")
+        raise Fault(f"paused while '{obj.name}' is in Edit Mode; the rest shape was stored at bind, so vertex "
+                    "edits made now keep the plane paused afterwards: to reshape the mesh, Unbind, edit, then Bind")
+    linked = guards.linked_problem(obj)
+    if linked:
+        raise Fault(linked)
     shared = _shared_mesh_problem(obj)
     if shared:
         raise Fault(shared + ", then Rebind")
@@ -384,6 +426,13 @@ def _update(obj, depsgraph) -> bool:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")
     source = _deformation_input(mesh, data.positions, data.keys)
+    current = scene_io.mesh_positions(mesh)
+    if item.written is None:
+        item.written = current  # after a reload or undo the mesh shows the deformer's last write
+    elif not np.array_equal(current, item.written):
+        raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
+                    "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
+                    "or Rebind to deform again")
     # Settings come from the original: the animation system writes animated
     # values back to it for the active depsgraph, while the evaluated copy can
     # be stale (it is not re-evaluated when only ID properties change).
@@ -392,6 +441,7 @@ def _update(obj, depsgraph) -> bool:
         if item.signature == "disabled":
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
+        item.written = scene_io.mesh_positions(mesh)
         overlay.refresh(obj, item, key=None)
         item.signature = "disabled"
         return True
@@ -401,11 +451,14 @@ def _update(obj, depsgraph) -> bool:
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
     moved = deformer.deform(targets, derivatives)
+    note = getattr(deformer, "message", "")
+    item.note = note[:1].upper() + note[1:]
     positions = _mesh_local(item, to_local, moved)
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
-    overlay.refresh(obj, item, key, targets, derivatives, moved)
+    item.written = scene_io.mesh_positions(mesh)
+    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer)
     item.signature = signature
     return True
 
@@ -415,12 +468,24 @@ _CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empti
                ("targets:", "cage or controls:"), ("cage:", "cage curve:"))
 
 
+# The core's advice names its arguments; the artist sees the UI's settings.
+_CORE_SETTINGS = (
+    ("raise memory_limit", "raise Memory Limit in the add-on preferences (Edit > Preferences > Add-ons > "
+                           "Complex Deform)"),
+    ("use exact=True", "turn on Exact Pins"),
+    ("use fewer mesh vertices", "lower the Vertex Count (fewer mesh vertices)"),
+    ("raise resolution or simplify the cage", "simplify the cage (fewer, longer edges)"),
+)
+
+
 def artist_message(problem: Exception) -> str:
     text = str(problem).strip() or type(problem).__name__
     for core_name, scene_name in _CORE_NAMES:
         if text.lower().startswith(core_name):
             text = scene_name + text[len(core_name):]
             break
+    for core_words, ui_words in _CORE_SETTINGS:
+        text = text.replace(core_words, ui_words)
     return text[0].upper() + text[1:]
 
 

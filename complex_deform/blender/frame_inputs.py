@@ -148,6 +148,20 @@ def to_local(object_matrix: np.ndarray, frame: np.ndarray) -> np.ndarray:
     return found
 
 
+_passed: dict[tuple, bytes] = {}  # check -> the pose it last passed at
+
+
+def per_pose(key: tuple, matrix: np.ndarray, check) -> None:
+    """Run ``check()`` (which raises on a problem) unless it passed at this very ``matrix`` last time."""
+    pose = matrix.tobytes()
+    if _passed.get(key) == pose:
+        return
+    check()
+    if len(_passed) >= _POSES:
+        _passed.clear()
+    _passed[key] = pose
+
+
 # --- our own writes ---------------------------------------------------------
 
 _written: set[int] = set()  # session ids of the meshes written since the last update

@@ -22,8 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core import distortion
-from ..core.binding import DERIVATIVE_METHODS
+from ..core import distortion, methods
 from . import runtime
 
 COLOR_ATTRIBUTE = "complex_deform_distortion"
@@ -34,15 +33,23 @@ CACHED_MESHES = 16
 _triangles: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
 
-def refresh(obj, item, key, targets=None, derivatives=None, moved=None) -> None:
-    """After a write: update the overlay of ``obj`` if it is on (``key=None``: the rest shape is shown)."""
+def refresh(obj, item, key, targets=None, derivatives=None, moved=None, deformer=None) -> None:
+    """After a write: update the overlay of ``obj`` if it is on (``key=None``: the rest shape is shown).
+
+    A deformer that knows its Jacobian's singular values (P2P Rigid, a harmonic map) gives the scale
+    as their geometric mean (the area's) and folds where the smaller one is not positive.
+    """
     if not obj.complex_deform.show_distortion:
         return
     data = item.rest
     rest_xy = data.xyz[:, 0] + 1j * data.xyz[:, 1]
+    singular = None
     if key is None:
         moved, scale = rest_xy, np.ones(rest_xy.size)
-    elif key[0].lower() in DERIVATIVE_METHODS:
+    elif hasattr(deformer, "singular_values"):
+        singular = deformer.singular_values()
+        scale = np.sqrt(np.abs(singular[:, 0] * singular[:, 1]))
+    elif methods.by_blender_id(key[0]).has_derivative:
         from .evaluate import build_deformer  # evaluate imports this module
 
         derivative = runtime.deformer(item, ("DERIVATIVE", *key), lambda: build_deformer(data, key, True))
@@ -54,6 +61,8 @@ def refresh(obj, item, key, targets=None, derivatives=None, moved=None) -> None:
     if scale is None:
         scale = distortion.area_scale(rest_areas, areas, triangles, rest_xy.size)
     folded = distortion.folds(scale, rest_areas, areas, triangles)
+    if singular is not None:
+        folded |= singular[:, 1] <= 0
     write(obj.data, scale, distortion.colors(scale, folded, obj.complex_deform.distortion_range))
 
 

@@ -3,7 +3,8 @@ Bind/Unbind/Rebind, status."""
 
 import bpy
 
-from .properties import CAGE_METHODS, CONTROL_METHODS
+from ..core.methods import CONTROLS
+from .properties import method_spec
 
 
 class MeshObjectPanel:
@@ -44,17 +45,15 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         settings = context.object.complex_deform
-        method = settings.method
+        spec = method_spec(settings)
 
         layout.prop(settings, "enabled")
         layout.prop(settings, "method")
         layout.prop(settings, "cage")
-        if method in CONTROL_METHODS:
+        if spec.driven_by == CONTROLS:
             layout.prop(settings, "controls")
-        if method == "P2P":
-            layout.prop(settings, "smoothness")
-            layout.prop(settings, "exact_pins")
-            layout.prop(settings, "use_control_rotation")
+        for parameter in spec.parameters:
+            layout.prop(settings, parameter.setting)
 
         row = layout.row(align=True)
         if settings.is_bound:
@@ -81,7 +80,7 @@ class OBJECT_PT_complex_deform(MeshObjectPanel, bpy.types.Panel):
 
 
 class OBJECT_PT_complex_deform_control(bpy.types.Panel):
-    """On a control empty: its Depth (which part is drawn in front where parts overlap)."""
+    """On a control empty: its Depth (which part is drawn in front where parts overlap) and Rotation."""
 
     bl_label = "Complex Deform Control"
     bl_space_type = "PROPERTIES"
@@ -97,6 +96,7 @@ class OBJECT_PT_complex_deform_control(bpy.types.Panel):
         layout = self.layout
         layout.use_property_split = True
         layout.prop(context.object.complex_deform, "depth")
+        layout.prop(context.object.complex_deform, "rotation")
 
 
 def _wrap(text, width):

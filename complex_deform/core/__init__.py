@@ -6,8 +6,10 @@ complex arrays (an ``(n, 2)`` real array is accepted too); a cage may be
 clockwise or counter-clockwise and columns follow the caller's vertex order.
 """
 
-from .binding import METHODS, Deformer, bind
+from . import methods, p2p_rigid  # p2p_rigid registers its method
+from .binding import Deformer, bind
 from .cauchy_green import cauchy_green, cauchy_green_derivative
+from .errors import InputError
 from .harmonic import harmonic
 from .live import LiveDeformer, live
 from .mean_value import mean_value
@@ -16,12 +18,14 @@ from .p2p import p2p_correction
 from .szego import szego_correction
 
 __all__ = [
-    "METHODS",
+    "methods",
+    "p2p_rigid",
     "Deformer",
     "bind",
     "cauchy_green",
     "cauchy_green_derivative",
     "harmonic",
+    "InputError",
     "live",
     "LiveDeformer",
     "mean_value",

@@ -2,7 +2,9 @@
 
 ``bind`` precomputes the one matrix a frame needs (``m x n`` for cage
 methods, ``m x p`` for control-point methods) and returns a deformer whose
-``deform(targets)`` is one matrix-vector product.
+``deform(targets)`` is one matrix-vector product.  Which methods exist, and
+what each needs, is ``core.methods``' registry; the built-in methods'
+builders are here and registered at the end of this module.
 """
 
 from __future__ import annotations
@@ -13,21 +15,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green as cg
+from .errors import InputError
+from .mls import check_distinct  # chunked: holds no (p, p) matrix
+from . import methods
+from .methods import CAGE, CONTROLS, MethodSpec, Parameter
+from .p2p import DEFAULT_SMOOTHNESS
 from .geometry import (
     BOUNDARY_TOL,
     Cage,
     as_points,
-    check_distinct,
     check_inside,
     make_cage,
     outside_error,
     polygon_scale,
 )
-
-CAGE_METHODS = ("cauchy_green", "szego", "mean_value", "harmonic")
-CONTROL_METHODS = ("p2p", "mls_similarity", "mls_rigid", "mls_affine")
-METHODS = CAGE_METHODS + CONTROL_METHODS
-DERIVATIVE_METHODS = ("cauchy_green", "szego", "p2p")
 
 # The largest matrix a bind may store unless the caller raises the limit.
 DEFAULT_MEMORY_LIMIT = 1 << 30
@@ -67,11 +68,11 @@ class Deformer:
         return self.matrix.nbytes + extra
 
     def _check_targets(self, targets, count, name):
-        values = as_points(targets, name)
+        values = _bounded(as_points(targets, name), name)
         if values.size != count:
-            raise ValueError(
+            raise InputError(
                 f"{name}: expected {count} value(s), one per "
-                f"{'cage vertex' if self.method in CAGE_METHODS else 'control point'}"
+                f"{'cage vertex' if methods.get(self.method).driven_by == CAGE else 'control point'}"
                 f", got {values.size}"
             )
         return values
@@ -86,7 +87,7 @@ class Deformer:
                 [values, self._check_targets(derivatives, self.n_derivatives, "derivatives")]
             )
         elif derivatives is not None:
-            raise ValueError(
+            raise InputError(
                 "derivatives: this deformer was bound without derivative_targets; "
                 "rebind with derivative_targets to constrain rotation and scale"
             )
@@ -123,28 +124,68 @@ class CallableDeformer(Deformer):
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
         if derivatives is not None:
-            raise ValueError("derivatives: rigid MLS takes no derivative targets")
+            raise InputError("derivatives: rigid MLS takes no derivative targets")
         values = self._check_targets(targets, self.n_targets, "targets")
         return self.engine.deform(values)
 
 
+# Targets larger than this are refused: the product of a coordinate row with
+# them must stay finite in float32 (sqrt of its largest value, 1.8e19).
+TARGET_LIMIT = float(np.sqrt(np.finfo(np.float32).max))
+
+
+def _bounded(values: np.ndarray, name: str) -> np.ndarray:
+    """``values``, refused if any is so large that the deformed points could overflow."""
+    big = np.flatnonzero(np.abs(values) > TARGET_LIMIT)
+    if big.size:
+        raise InputError(
+            f"{name}: {big.size} value(s) are larger than {TARGET_LIMIT:.1e} in size "
+            f"(first at index {big[0]}: {values[big[0]]:.3g}), which would overflow; "
+            "move the cage or controls back near the mesh"
+        )
+    return values
+
+
+def _check_memory_limit(limit) -> int:
+    """A positive number of bytes (an int or a finite float), else an ``InputError``."""
+    if isinstance(limit, (bool, np.bool_)) or not isinstance(limit, (int, float, np.integer, np.floating)):
+        raise InputError(f"memory_limit must be a number of bytes, got {limit!r}")
+    if not np.isfinite(limit) or limit <= 0:
+        raise InputError(f"memory_limit must be a positive number of bytes, got {limit!r}")
+    return int(limit)
+
+
+def _check_flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def _storage_dtypes(dtype):
-    complex_dtype = np.dtype(dtype)
+    try:
+        complex_dtype = np.dtype(dtype)
+    except TypeError:
+        raise InputError(f"dtype must be complex64 or complex128, got {dtype!r}") from None
     if complex_dtype not in (np.complex64, np.complex128):
-        raise ValueError(f"dtype must be complex64 or complex128, got {complex_dtype}")
+        raise InputError(f"dtype must be complex64 or complex128, got {complex_dtype}")
     real_dtype = np.float32 if complex_dtype == np.complex64 else np.float64
     return complex_dtype, np.dtype(real_dtype)
 
 
-def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str) -> None:
-    need = m * k * itemsize
+def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str, working: int = 0) -> None:
+    """Refuse, before any work, a bind whose matrix and temporaries exceed ``limit`` bytes."""
+    need = m * k * itemsize + working
     if need > limit:
-        raise ValueError(
-            f"bind: the {method} matrix for {m} points x {k} columns needs "
-            f"{need / 2**20:.0f} MiB, over the limit of {limit / 2**20:.0f} MiB; "
-            "use fewer mesh vertices, a cage with fewer points, a control-point "
-            "method (P2P stores one column per control point), or raise memory_limit"
-        )
+        raise InputError(memory_message(f"the {method} matrix for {m} points x {k} columns", need, limit))
+
+
+def memory_message(what: str, need: int, limit: int) -> str:
+    """The over-budget message (the Blender side names its own settings for the last clause)."""
+    return (
+        f"bind: {what} needs {need / 2**20:.0f} MiB, over the limit of "
+        f"{limit / 2**20:.0f} MiB; use fewer mesh vertices, a cage with fewer points, a "
+        "control-point method (P2P stores one column per control point), or raise memory_limit"
+    )
 
 
 def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
@@ -175,7 +216,7 @@ def bind(
 ) -> Deformer:
     """Precompute a deformer for ``points`` inside ``cage``.
 
-    ``method`` is one of ``METHODS``.  Cage methods take targets for the
+    ``method`` is a key of ``core.methods`` (``methods.keys()``).  Cage methods take targets for the
     cage vertices (in the caller's order); control methods take targets for
     ``control_points``.  Extra ``params`` go to the method: ``smoothness``,
     ``samples_per_edge``, ``exact`` and ``derivative_targets`` for P2P,
@@ -188,32 +229,31 @@ def bind(
     then returns ``g'`` at the points, whose modulus is the local scale and
     whose argument the local rotation (zero where the map folds).
     """
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    spec = methods.get(method)
+    memory_limit = _check_memory_limit(memory_limit)
+    allow_outside = _check_flag(allow_outside, "allow_outside")
+    derivative = _check_flag(derivative, "derivative")
     started = time.perf_counter()
     complex_dtype, real_dtype = _storage_dtypes(dtype)
     z = as_points(points, "points")
-    needs_cage = method in CAGE_METHODS or method == "p2p"
-    cage = make_cage(cage) if (needs_cage or cage is not None) else None
-    if method == "mean_value" and not allow_outside:
-        check_inside(cage, z, "points")  # Cauchy–Green methods check on the way, harmonic itself
+    cage = make_cage(cage) if (spec.needs_cage or cage is not None) else None
     controls = None
-    if method in CONTROL_METHODS:
+    if spec.driven_by == CONTROLS:
         controls = as_points([] if control_points is None else control_points, "control_points")
         scale = cage.scale if cage is not None else _points_scale(controls, z)
         check_distinct(controls, scale, "control_points")
         if cage is not None:
             check_inside(cage, controls, "control_points")
     elif control_points is not None:
-        raise ValueError(f"control_points: the {method} method is driven by the cage alone")
+        raise InputError(f"control_points: the {method} method is driven by the cage alone")
 
-    if derivative and method not in DERIVATIVE_METHODS:
-        raise ValueError(
-            f"derivative: only {', '.join(DERIVATIVE_METHODS)} are holomorphic maps "
-            f"with derivative coordinates, not {method}"
+    if derivative and not spec.has_derivative:
+        with_derivative = ", ".join(s.key for s in methods.specs() if s.has_derivative)
+        raise InputError(
+            f"derivative: only {with_derivative} bind their derivative (holomorphic maps; for P2P Rigid "
+            f"the holomorphic part Phi'), not {method}"
         )
-    builder = _BUILDERS[method]
-    deformer = builder(
+    deformer = spec.build(
         cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,
         real_dtype=real_dtype, memory_limit=memory_limit, allow_outside=allow_outside,
         derivative=derivative, params=params,
@@ -232,7 +272,7 @@ def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
 def _no_params(method: str, params: dict, allowed=()):
     unknown = set(params) - set(allowed)
     if unknown:
-        raise ValueError(
+        raise InputError(
             f"{method}: unknown parameter(s) {', '.join(sorted(unknown))}; "
             f"it accepts {', '.join(allowed) or 'none'}"
         )
@@ -280,20 +320,22 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
 
 
 def _bind_mls(kind):
-    def build(*, z, controls, complex_dtype, real_dtype, memory_limit, params, **_):
-        from .mls import RigidMLS, mls
+    def build(*, cage, z, controls, complex_dtype, real_dtype, memory_limit, allow_outside, params, **_):
+        from .mls import RigidMLS, mls, working_bytes
 
         _no_params(f"mls_{kind}", params, ("alpha",))
         if controls.size == 0:
-            raise ValueError(f"control_points: MLS {kind} needs at least one control point")
+            raise InputError(f"control_points: MLS {kind} needs at least one control point")
         itemsize = real_dtype.itemsize if kind == "affine" else complex_dtype.itemsize
         _check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
-                      itemsize, memory_limit, f"MLS {kind}")
+                      itemsize, memory_limit, f"MLS {kind}", working_bytes(controls.size))
+        if cage is not None and not allow_outside:
+            check_inside(cage, z, "points")  # the API's promise: a cage bounds the points too
         if kind == "rigid":
             engine = RigidMLS(controls, z, dtype=complex_dtype, **params)
             return CallableDeformer("mls_rigid", np.zeros((z.size, 0), complex_dtype), controls, engine=engine)
-        weights = mls(controls, z, kind=kind, **params)
         dtype = real_dtype if kind == "affine" else complex_dtype
+        weights = mls(controls, z, kind=kind, dtype=dtype, **params)
         # One control: its coordinate is the constant 1; the rest offset makes it a translation.
         offset = (z - controls[0]).astype(complex_dtype) if controls.size == 1 else None
         return Deformer(f"mls_{kind}", weights.astype(dtype, copy=False), controls, offset=offset)
@@ -302,7 +344,7 @@ def _bind_mls(kind):
 
 
 def _bind_real(name):
-    def build(*, cage, z, real_dtype, memory_limit, params, **_):
+    def build(*, cage, z, real_dtype, memory_limit, allow_outside, params, **_):
         # Modules, not the package attributes: the package re-exports these
         # functions under the modules' own names.
         from .harmonic import harmonic
@@ -310,26 +352,53 @@ def _bind_real(name):
 
         # The baselines compute in float64; a float32 store is a second copy.
         itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
-        _check_memory(z.size, cage.n, itemsize, memory_limit, name)
+        # Checked before anything that costs m x n work (the inside test does).  Mean
+        # value's chunks hold about 8 complex temporaries; harmonic budgets its own mesh.
+        working = cg.CHUNK_ENTRIES * 8 * 16 if name == "mean_value" else 0
+        _check_memory(z.size, cage.n, itemsize, memory_limit, name, working)
         if name == "mean_value":
             _no_params(name, params)
+            if not allow_outside:
+                check_inside(cage, z, "points")
             weights = mean_value(cage, z)
         else:
             _no_params(name, params, ("resolution",))
-            weights = harmonic(cage, z, **params)
+            weights = harmonic(cage, z, memory_limit=memory_limit - z.size * cage.n * itemsize, **params)
         # The baselines return caller order already (they take the Cage).
         return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices))
 
     return build
 
 
-_BUILDERS = {
-    "cauchy_green": _bind_cauchy_green,
-    "szego": _bind_szego,
-    "p2p": _bind_p2p,
-    "mls_similarity": _bind_mls("similarity"),
-    "mls_rigid": _bind_mls("rigid"),
-    "mls_affine": _bind_mls("affine"),
-    "mean_value": _bind_real("mean_value"),
-    "harmonic": _bind_real("harmonic"),
-}
+# --- the built-in methods ---------------------------------------------------
+
+SMOOTHNESS = Parameter(
+    "smoothness", "Smoothness", default=DEFAULT_SMOOTHNESS, minimum=0.0, soft_maximum=1e-3, animatable=True,
+    description="Trade-off between meeting the empties and keeping the map smooth (scale-free; higher is "
+    "smoother)",
+)
+EXACT_PINS = Parameter(
+    "exact", "Exact Pins", default=False, ui_name="exact_pins",
+    description="Make the mesh pass exactly through every empty",
+)
+
+for _spec in (
+    MethodSpec("cauchy_green", "Cauchy-Green", "Cage: conformal, the paper's basic coordinates (Green "
+               "coordinates in 2D)", 0, CAGE, _bind_cauchy_green, conformal=True, has_derivative=True),
+    MethodSpec("szego", "Szegő", "Cage: conformal, follows the cage more closely than Cauchy-Green", 1, CAGE,
+               _bind_szego, conformal=True, has_derivative=True),
+    MethodSpec("p2p", "Point to Point", "Control empties inside a cage: conformal, smooth and local", 2, CONTROLS,
+               _bind_p2p, conformal=True, has_derivative=True, takes_control_rotation=True,
+               parameters=(SMOOTHNESS, EXACT_PINS)),
+    MethodSpec("mls_similarity", "MLS Similarity", "Control empties: moving least squares, similarity (baseline)",
+               3, CONTROLS, _bind_mls("similarity"), needs_cage=False),
+    MethodSpec("mls_rigid", "MLS Rigid", "Control empties: moving least squares, rigid (baseline)", 4, CONTROLS,
+               _bind_mls("rigid"), needs_cage=False, linear=False),
+    MethodSpec("mls_affine", "MLS Affine", "Control empties: moving least squares, affine (baseline)", 5,
+               CONTROLS, _bind_mls("affine"), needs_cage=False),
+    MethodSpec("mean_value", "Mean Value", "Cage: mean-value coordinates, not conformal (baseline)", 6, CAGE,
+               _bind_real("mean_value")),
+    MethodSpec("harmonic", "Harmonic", "Cage: harmonic coordinates, not conformal (baseline; needs SciPy)", 7,
+               CAGE, _bind_real("harmonic"), requires="scipy"),
+):
+    methods.register(_spec)

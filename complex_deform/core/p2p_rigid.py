@@ -1,0 +1,506 @@
+"""Point-to-point as-rigid-as-possible harmonic maps in Cauchy–Green space ("p2p_rigid").
+
+A conformal map cannot stretch one way without the other (log|g'| and arg g'
+are harmonic conjugates), so P2P inflates a dragged limb.  Here the map is
+harmonic, ``f = Phi + conj(Psi)`` with ``Phi = C u`` and ``Psi = C v`` given
+by the Cauchy–Green coordinates ``C`` of the cage, so it knows the shape as
+P2P does.  Its Jacobian has singular values ``|Phi'| +- |Psi'|`` and it is
+locally injective while ``|Psi'| < |Phi'|`` (Chen & Weber 2015).  With
+``w = conj(v)``, ``f = C u + conj(C) w`` is complex-linear in ``x = (u, w)``.
+
+Energy, every term scaling as length^2 under ``z -> s z`` (so the parameters
+are scale-free; ``L = sqrt(area)``)::
+
+    E =  sum_k |f(r_k) - t_k|^2                                 pins (or exact)
+       + rigidity^2 sum_i a_i (|Phi'(s_i) - R_i|^2 + |Psi'(s_i)|^2)  ARAP, interior samples
+       + (smoothness L^1.5)^2 int_boundary |Phi''|^2 + |Psi''|^2 ds  as P2P
+       + (derivative_weight L)^2 sum_fixed |Phi'(r_k) - d_k|^2       Fixed rotations
+
+``|J - R|_F^2 = 2 (|Phi' - R|^2 + |Psi'|^2)`` for a rotation ``R``: the
+anti-conformal part is orthogonal to every rotation, so the closest rotation
+(the local step) is ``Phi' / |Phi'|``.  The global step is a fixed linear
+least-squares problem, reduced at bind by one QR of the ``Phi`` rows (the
+``Psi`` rows are their conjugates) and a second QR of the ``2n``-column
+reduced system; a frame iterates local and global steps on ``S`` samples
+(products of ``S x 2n`` matrices), warm-started from the previous frame,
+until the energy changes by less than ``tolerance`` relative, then evaluates
+the mesh with one complex64 product by ``[C; C']``.
+
+Fold-free: ``|Psi'| <= MAX_DILATATION |Phi'|`` is checked at every mesh
+vertex.  A pose that breaks it is replaced by the furthest state on the
+segment from the last accepted one that keeps it (the map is linear in
+``x``, so each vertex gives a quadratic in the step), and ``message`` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import methods
+from .binding import BOUNDARY_TOL, EXACT_PINS, SMOOTHNESS, CallableDeformer, _check_memory, _no_params
+from .cauchy_green import TWO_PI_I, _coordinates_chunk, _derivative_chunk, _edge_logs, _vertex_limits, map_chunks
+from .geometry import boundary_projection, outside_error, winding_numbers
+from .p2p import DEFAULT_SMOOTHNESS, DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, _positive_number, _smoothness_rows
+
+DEFAULT_RIGIDITY = 0.05
+DEFAULT_SAMPLES = 400
+DEFAULT_TOLERANCE = 1e-3
+DEFAULT_MAX_ITERATIONS = 60
+# Below this change of the pins' overall angle (radians) the warm start is not also tried turned.
+PREDICT_ANGLE = 0.02
+# Steps of history in the Anderson extrapolation.
+ANDERSON_DEPTH = 5
+# The largest |Psi'| / |Phi'| a mesh vertex may reach (1 is a fold).
+MAX_DILATATION = 0.95
+FOLD_MESSAGE = "could not reach this pose without folding; kept the nearest fold-free shape"
+PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
+          "derivative_weight", "tolerance", "max_iterations")
+
+
+def interior_samples(cage, count: int):
+    """A square grid of about ``count`` points inside the cage and the area each stands for."""
+    h = np.sqrt(cage.area / count)
+    v = cage.vertices
+    x = np.arange(v.real.min() + h / 2, v.real.max(), h)
+    y = np.arange(v.imag.min() + h / 2, v.imag.max(), h)
+    grid = (x[None, :] + 1j * y[:, None]).ravel()
+    grid = grid[winding_numbers(v, grid) != 0]
+    # Off the boundary by a little: the derivative coordinates are singular at vertices.
+    grid = grid[boundary_projection(v, grid)[0] > 0.05 * h]
+    return grid, np.full(grid.size, h * h)
+
+
+def _values_and_derivatives(cage, z, C_out, D_out):
+    """Fill Cauchy–Green rows and derivative rows of a chunk from one pass of edge logs;
+    returns the winding numbers.
+
+    With ``L_e`` scaled by ``1 / (2 pi i A_e)`` the derivative of vertex ``j``
+    is ``L_{j-1} - L_j``.  A point on a cage vertex, where the derivative is
+    singular, gets the derivative a hair inside along the vertex's bisector.
+    """
+    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
+    L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
+    np.subtract(L[:, :-1], L[:, 1:], out=D_out[:, 1:])
+    D_out[:, 0] = L[:, -1] - L[:, 0]
+    C = B_next * L  # (not in place: B and B_next share memory)
+    to_next = np.multiply(B, L, out=L)  # edge e's share of vertex e+1, negated
+    C[:, 1:] -= to_next[:, :-1]
+    C[:, 0] -= to_next[:, -1]
+    if rows.size:
+        C[rows, vertex] += _vertex_limits(cage, vertex) / TWO_PI_I
+        previous = cage.vertices[vertex - 1] - cage.vertices[vertex]
+        following = cage.vertices[(vertex + 1) % cage.n] - cage.vertices[vertex]
+        theta = np.mod(np.angle(previous / following), 2 * np.pi)
+        inward = following / np.abs(following) * np.exp(0.5j * theta)
+        D_out[rows] = _derivative_chunk(cage, z[rows] + 1e-6 * cage.scale * inward, 1)[0]
+    C_out[...] = C
+    return winding
+
+
+def _mesh_matrices(cage, z, dtype, allow_outside):
+    """``(2, m, n)``: Cauchy–Green rows and derivative rows at the mesh points, and
+    which points are inside (the fold check skips the others)."""
+    out = np.empty((2, z.size, cage.n), dtype=dtype)
+
+    def work(points, rows):
+        return _values_and_derivatives(cage, points, out[0, rows], out[1, rows])
+
+    winding = map_chunks(cage, z, work, np.empty(z.size))
+    inside = winding >= 0.5
+    outside = np.flatnonzero(~inside)
+    if outside.size:
+        # A rounding error outside gets the boundary value, as in every method.
+        distance, nearest = boundary_projection(cage.vertices, z[outside])
+        near = distance <= BOUNDARY_TOL * cage.scale
+        if near.any():
+            rows = outside[near]
+            C, D = np.empty((2, rows.size, cage.n), dtype=dtype)
+            _values_and_derivatives(cage, nearest[near], C, D)
+            out[0, rows], out[1, rows] = C, D
+            inside[rows] = True
+        if not allow_outside and not inside.all():
+            raise outside_error("points", z, np.flatnonzero(~inside))
+    return out, inside
+
+
+def _whole_number(value, name: str, least: int) -> int:
+    number = _positive_number(value, name)
+    if number != int(number) or number < least:
+        raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}")
+    return int(number)
+
+
+def _rotations(phi):
+    """The local step: the rotation closest to each Jacobian is ``Phi' / |Phi'|`` (1 where it vanishes)."""
+    length = np.abs(phi)
+    return np.where(length > 0, phi / np.where(length > 0, length, 1.0), 1.0)
+
+
+def _rotation_change(before, after):
+    """The rotation (unit complex number) that best maps the centred ``before`` onto ``after``."""
+    turn = np.vdot(before - before.mean(), after - after.mean())
+    return turn / abs(turn) if abs(turn) > 0 else 1.0
+
+
+def _anderson(starts, images):
+    """Anderson's next start from the last steps ``s_j -> G(s_j)``: the combination of the
+    images whose combined residual ``G(s) - s`` is least."""
+    S, G = np.array(starts), np.array(images)
+    F = G - S
+    gamma = np.linalg.lstsq(np.diff(F, axis=0).T, F[-1], rcond=None)[0]
+    return G[-1] - np.diff(G, axis=0).T @ gamma
+
+
+@dataclass
+class FrameStatus:
+    """What the last solve did: iterations, energy per iteration, fold back-off."""
+
+    iterations: int = 0
+    energies: list = field(default_factory=list)
+    converged: bool = True
+    step: float = 1.0  # the fraction of the way to the solution that was kept
+    message: str = ""
+
+    @property
+    def folded(self) -> bool:
+        return self.step < 1.0
+
+
+@dataclass(frozen=True)
+class Operators:
+    """The global step in the reduced variable ``z`` (``k`` entries), for ``R`` the
+    rotations at the samples and ``t = [targets; derivative targets]``::
+
+        z = H R + Zt t                 (the global step)
+        x = T z + Xt t                 ((u, w), the map)
+        Phi'(samples) = F z + Dx t     (for the next local step)
+        E(x, R) = area + |Rest t|^2 + |Py t|^2 - 2 Re((Ht t)^H R) - |z|^2
+
+    ``Py`` and ``Ht`` are zero unless the pins are exact.
+    """
+
+    H: np.ndarray
+    Zt: np.ndarray
+    T: np.ndarray
+    Xt: np.ndarray
+    F: np.ndarray
+    Dx: np.ndarray
+    Rest: np.ndarray
+    Py: np.ndarray
+    Ht: np.ndarray
+    area: float
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.H, self.Zt, self.T, self.Xt, self.F, self.Dx, self.Rest,
+                                      self.Py, self.Ht))
+
+
+def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothness, samples_per_edge,
+                      derivative_weight, exact) -> Operators:
+    """Factor the global step once.
+
+    The ``Phi`` rows (ARAP at the samples, smoothness on the boundary) are
+    reduced by one QR, ``A0 = Q0 R0``; the ``Psi`` rows are their conjugates
+    with a zero right-hand side, so ``conj(R0)`` stands for them.  The
+    ``2n``-column system ``[R0 0; 0 conj R0; pins; Fixed rotations; gauge]``
+    is then solved by a second QR (exact pins: in the null space of the pin
+    rows).  ``|A x - b|^2 = |R x - Q^H b|^2 + |b|^2 - |Q^H b|^2`` gives the
+    energy without touching the samples again.
+    """
+    n, p, q = cage.n, controls.size, index.size
+    L = cage.length
+    root = rigidity * np.sqrt(areas)
+    D, _ = _derivative_chunk(cage, samples, 1)
+    base = [root[:, None] * D]
+    if smoothness > 0:
+        base.append(smoothness * L ** 1.5 * _smoothness_rows(cage, samples_per_edge))
+    Q0, R0 = np.linalg.qr(np.vstack(base))
+    W = Q0[:samples.size].conj().T * root[None, :]  # y = W R: the Phi rows' right-hand side
+
+    pins = _coordinates_chunk(cage, controls)[0]
+    E = np.hstack([pins, pins.conj()])  # f(r_k) = C u + conj(C) w
+    mu = derivative_weight * L
+    Dr = mu * _derivative_chunk(cage, controls[index], 1)[0] if q else np.zeros((0, n))
+    zeros = np.zeros((n, n))
+    # f is unchanged by (u, w) + c (1, -1); this row picks mean(w) = 0 and costs no energy.
+    gauge = np.concatenate([np.zeros(n), np.full(n, 1.0 / np.sqrt(n))])[None, :]
+    blocks = [np.hstack([R0, zeros]), np.hstack([zeros, R0.conj()])]
+    blocks += [] if exact else [E]
+    blocks += [np.hstack([Dr, np.zeros((q, n))]), gauge]
+    A = np.vstack(blocks)
+    # b = [y; 0; t (soft pins); mu d; 0]: the part fixed by t is rhs @ t.
+    rhs = np.zeros((A.shape[0], p + q), complex)
+    row = 2 * n
+    if not exact:
+        rhs[row:row + p, :p] = np.eye(p)
+        row += p
+    rhs[row:row + q, p:] = mu * np.eye(q)
+    Xt = np.zeros((2 * n, p + q), complex)
+    if exact:
+        if p > 2 * n - 2:
+            raise ValueError(
+                f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
+                "controls, a finer cage or turn exact pins off"
+            )
+        # x = Xp t + Z y meets E x = t for any y; b loses A Xp t.
+        Qc, Rc = np.linalg.qr(E.conj().T, mode="complete")
+        Xt[:, :p] = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)
+        Z = Qc[:, p:]
+        rhs -= A @ Xt
+        Q, R = np.linalg.qr(A @ Z)
+        T = Z @ np.linalg.inv(R)
+    else:
+        Q, R = np.linalg.qr(A)
+        T = np.linalg.inv(R)
+    Py = rhs[:n]
+    return Operators(
+        H=Q[:n].conj().T @ W, Zt=Q.conj().T @ rhs, T=T, Xt=Xt, F=D @ T[:n], Dx=D @ Xt[:n],
+        Rest=rhs[n:], Py=Py, Ht=-(W.conj().T @ Py), area=float(np.sum(root ** 2)),
+    )
+
+
+class RigidP2P:
+    """The bound solver: reduced operators at bind, local–global iterations per frame.
+
+    Everything is in the cage's internal (counter-clockwise) order;
+    ``x = (u, w)`` holds ``Phi = C u`` and ``Psi = C conj(w)``.
+    """
+
+    def __init__(self, cage, controls, z, *, rigidity=DEFAULT_RIGIDITY, smoothness=DEFAULT_SMOOTHNESS,
+                 samples=DEFAULT_SAMPLES, samples_per_edge=DEFAULT_SAMPLES_PER_EDGE, exact=False,
+                 derivative_targets=None, derivative_weight=1.0, tolerance=DEFAULT_TOLERANCE,
+                 max_iterations=DEFAULT_MAX_ITERATIONS, dtype=np.complex64, allow_outside=False):
+        self.rigidity = _positive_number(rigidity, "rigidity")
+        smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
+        derivative_weight = _positive_number(derivative_weight, "derivative_weight")
+        self.tolerance = _positive_number(tolerance, "tolerance")
+        count = _whole_number(samples, "samples", 16)
+        self.max_iterations = _whole_number(max_iterations, "max_iterations", 1)
+        self.cage, self.controls, self.z = cage, controls, z
+        self.index = _derivative_indices(derivative_targets, controls.size)
+        self.dtype = np.dtype(dtype)
+        self.status = FrameStatus()
+        self._mesh, self._checked = _mesh_matrices(cage, z, self.dtype, allow_outside)
+        self._m = z.size
+        self.samples, self.areas = interior_samples(cage, count) if controls.size else (np.zeros(0, complex),) * 2
+        self.ops = None
+        if controls.size:
+            self.ops = reduced_operators(cage, controls, self.index, self.samples, self.areas, self.rigidity,
+                                         smoothness, samples_per_edge, derivative_weight, bool(exact))
+        self._reset_state()
+
+    @property
+    def nbytes(self) -> int:
+        return int(self._mesh.nbytes + (self.ops.nbytes if self.ops is not None else 0))
+
+    def _reset_state(self):
+        """Back to the rest pose (the identity)."""
+        n = self.cage.n
+        self._x = np.concatenate([self.cage.vertices, np.zeros(n)])
+        self._phi_samples = np.ones(self.samples.size, complex)
+        self._positions = self.z.astype(np.complex128)
+        self._phi = np.ones(self._m, complex)
+        self._psi = np.zeros(self._m, complex)
+        self._targets = self.controls - self.controls.mean() if self.controls.size else self.controls
+
+    reset = _reset_state
+
+    def _iterate(self, t):
+        """Local–global iterations from the current state, Anderson-accelerated.
+
+        ``G(s) = H rot(F s + phi_t) + z_t`` is one local and one global step
+        in the reduced variable ``z``.  Anderson's extrapolation of the last
+        few steps (Peng et al. 2018, "Anderson acceleration for geometry
+        optimization") is kept only when its step lowers the energy, so the
+        recorded energies ``E(x_k, R_k)`` decrease monotonically; otherwise
+        a plain step is taken.  Returns ``x``, ``Phi'`` at the samples, the
+        energies and whether the relative change fell below ``tolerance``.
+        """
+        ops = self.ops
+        zt, phi_t, h = ops.Zt @ t, ops.Dx @ t, ops.Ht @ t
+        rest, pinned = ops.Rest @ t, ops.Py @ t
+        constant = ops.area + float(np.vdot(rest, rest).real + np.vdot(pinned, pinned).real)
+
+        def global_step(phi):
+            R = _rotations(phi)
+            z = ops.H @ R + zt
+            energy = constant - float(np.vdot(z, z).real) - 2.0 * float(np.vdot(h, R).real)
+            return z, max(energy, 0.0)
+
+        # Warm start from the last frame, or from it turned by the pins' best-fitting
+        # rotation change (exact for a rigid motion), whichever has the lower energy.
+        z, energy = global_step(self._phi_samples)
+        turn = _rotation_change(self._targets, t[:self.controls.size])
+        if abs(np.angle(turn)) > PREDICT_ANGLE:
+            turned, value = global_step(self._phi_samples * turn)
+            if value < energy:
+                z, energy = turned, value
+        energies = [energy]
+        floor = 1e-15 * constant
+        starts, images = [], []  # Anderson history: s_j and G(s_j)
+        converged = energy <= floor
+        evaluations = 1
+        while not converged and evaluations < self.max_iterations:
+            start = _anderson(starts, images) if len(starts) >= 2 else z
+            image, value = global_step(ops.F @ start + phi_t)
+            evaluations += 1
+            if value > energy and start is not z:
+                starts, images = [], []  # the extrapolation overshot: take the plain step
+                start = z
+                image, value = global_step(ops.F @ start + phi_t)
+                evaluations += 1
+            starts.append(start)
+            images.append(image)
+            del starts[:-ANDERSON_DEPTH], images[:-ANDERSON_DEPTH]
+            converged = value <= floor or energy - value <= self.tolerance * value
+            z, energy = image, value
+            energies.append(energy)
+        x = ops.T @ z + ops.Xt @ t
+        return x, ops.F @ z + phi_t, energies, converged
+
+    def _fold_step(self, phi, psi) -> float:
+        """The largest step in [0, 1] from the accepted state that keeps every checked vertex's
+        ``|Psi'| <= MAX_DILATATION |Phi'|`` (each vertex: a quadratic in the step)."""
+        k2 = MAX_DILATATION ** 2
+        rows = self._checked
+        a0, b0 = self._phi[rows], self._psi[rows]
+        da, db = phi[rows] - a0, psi[rows] - b0
+        gamma = k2 * np.abs(a0) ** 2 - np.abs(b0) ** 2
+        beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
+        alpha = k2 * np.abs(da) ** 2 - np.abs(db) ** 2
+        gamma = np.maximum(gamma, 0.0)
+        # q(s) = alpha s^2 + 2 beta s + gamma >= 0 at s = 0.  Only a vertex with q(1) < 0, or
+        # whose minimum lies in (0, 1) below zero (a dip that recovers), has a root in (0, 1].
+        ends = alpha + 2 * beta + gamma < 0
+        dips = (alpha > 0) & (beta < 0) & (-beta < alpha) & (beta * beta > alpha * gamma)
+        near = ends | dips
+        if not near.any():
+            return 1.0
+        alpha, beta, gamma = alpha[near], beta[near], gamma[near]
+        disc = np.sqrt(np.maximum(beta * beta - alpha * gamma, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            big = -(beta + np.copysign(disc, beta))
+            roots = np.stack([big / alpha, gamma / big])
+        roots = np.where((roots >= 0) & (roots <= 1) & np.isfinite(roots), roots, np.inf)
+        first = roots.min()
+        if not np.isfinite(first):
+            return 1.0
+        return float(max(0.0, 0.99 * first))
+
+    def solve(self, targets, derivatives):
+        """Solve one frame; returns positions, ``Phi'`` and ``Psi'`` at the mesh points."""
+        if self.controls.size == 0:
+            self.status = FrameStatus()
+            return self._positions, self._phi, self._psi
+        shift = targets.mean()
+        t = np.concatenate([targets - shift, derivatives])
+        # Solved relative to the targets' mean (the map is translation-equivariant), stored absolute.
+        x, phi_samples, energies, converged = self._iterate(t.astype(complex))
+        n = self.cage.n
+        x[:n] += shift  # C 1 = 1
+        # Four matrix-vector products: BLAS runs them several times faster than
+        # the same work as one product by two columns.
+        u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+        C, D = self._mesh
+        positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
+        phi, psi = (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
+        step = self._fold_step(phi, psi)
+        message = ""
+        if step < 1.0:
+            message = FOLD_MESSAGE
+            x = self._x + step * (x - self._x)
+            phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
+            positions = self._positions + step * (positions - self._positions)
+            phi = self._phi + step * (phi - self._phi)
+            psi = self._psi + step * (psi - self._psi)
+        self._x, self._phi_samples = x, phi_samples
+        self._targets = self._targets + step * (t[:targets.size] - self._targets)
+        self._positions, self._phi, self._psi = positions, phi, psi
+        self.status = FrameStatus(len(energies), energies, converged, step, message)
+        return positions, phi, psi
+
+    def coefficients(self):
+        """``(u, v)`` of the last frame, internal order: ``f = C u + conj(C v)``."""
+        n = self.cage.n
+        return self._x[:n].copy(), np.conj(self._x[n:])
+
+
+@dataclass
+class RigidDeformer(CallableDeformer):
+    """A bound P2P Rigid map; ``deform`` solves a frame (not linear in the targets).
+
+    ``singular_values`` gives ``|Phi'| + |Psi'|`` and ``|Phi'| - |Psi'|`` per
+    point (the second is negative where a map folds); ``status`` and
+    ``message`` say how the last frame went.
+    """
+
+    derivative: bool = False
+
+    @property
+    def status(self) -> FrameStatus:
+        return self.engine.status
+
+    @property
+    def message(self) -> str:
+        return self.engine.status.message
+
+    def reset(self) -> None:
+        """Forget the previous frame (the next solve starts from the rest pose)."""
+        self.engine.reset()
+
+    def _solve(self, targets, derivatives):
+        values = self._check_targets(targets, self.n_targets, "targets")
+        if self.n_derivatives:
+            d = self.rest_derivatives if derivatives is None else derivatives
+            d = self._check_targets(d, self.n_derivatives, "derivatives")
+        else:
+            if derivatives is not None:
+                raise ValueError(
+                    "derivatives: this deformer was bound without derivative_targets; "
+                    "rebind with derivative_targets (Fixed rotation) to constrain rotation"
+                )
+            d = np.zeros(0, complex)
+        return self.engine.solve(values, d)
+
+    def deform(self, targets, derivatives=None) -> np.ndarray:
+        """Deformed points, or ``Phi'`` (the conformal part ``f_z``) when bound with ``derivative=True``."""
+        positions, phi, _ = self._solve(targets, derivatives)
+        return (phi if self.derivative else positions).astype(self.engine.dtype)
+
+    def singular_values(self, targets=None, derivatives=None) -> np.ndarray:
+        """``(m, 2)``: the Jacobian's singular values per point, larger first; solves a frame
+        for ``targets`` if given, else reports the last one."""
+        if targets is not None:
+            self._solve(targets, derivatives)
+        phi, psi = np.abs(self.engine._phi), np.abs(self.engine._psi)
+        return np.stack([phi + psi, phi - psi], axis=1)
+
+
+def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative,
+                   params, **_):
+    """The ``bind`` builder for ``"p2p_rigid"``."""
+    _no_params("p2p_rigid", params, PARAMS)
+    _check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
+    engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, **params)
+    q = engine.index.size
+    return RigidDeformer(
+        "p2p_rigid", np.zeros((z.size, 0), complex_dtype), controls, n_derivatives=q,
+        rest_derivatives=np.ones(q, complex), engine=engine, derivative=derivative,
+    )
+
+
+RIGIDITY = methods.Parameter(
+    "rigidity", "Rigidity", default=DEFAULT_RIGIDITY, minimum=0.0, soft_maximum=1.0, animatable=True,
+    description="How strongly every part keeps its size and shape against the pins (scale-free; higher "
+    "is stiffer)",
+)
+
+methods.register(methods.MethodSpec(
+    "p2p_rigid", "Point to Point \u2014 Rigid",
+    "Control empties inside a cage: keeps each part's size (as rigid as possible), knows the shape, no folds",
+    8, methods.CONTROLS, bind_p2p_rigid, linear=False, has_derivative=True, takes_control_rotation=True,
+    parameters=(SMOOTHNESS, EXACT_PINS, RIGIDITY),
+))
