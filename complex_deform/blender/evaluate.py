@@ -19,17 +19,18 @@ from .properties import method_spec
 from .scene_io import Fault
 
 
-def settings_key(settings, empties=None) -> tuple:
+def settings_key(settings, empties=None, spec=None) -> tuple:
     """The settings a deformer depends on (other than the rest data): the method, its parameters'
     values and, where the method takes it, which control ``empties`` have a Fixed rotation
-    (default: the empties in Controls now)."""
-    spec = method_spec(settings)
+    (default: the empties in Controls now).  ``spec``: the settings' method spec, if the caller
+    has read it (reading Method runs the Method list's function)."""
+    spec = spec or method_spec(settings)
     values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
     if not spec.takes_control_rotation:
-        return (settings.method, *values)
+        return (spec.blender_id, *values)
     if empties is None:
         empties = scene_io.control_empties(settings.controls)
-    return (settings.method, *values, tuple(_rotation_fixed(empty) for empty in empties))
+    return (spec.blender_id, *values, tuple(_rotation_fixed(empty) for empty in empties))
 
 
 def _rotation_fixed(empty) -> bool:
@@ -224,13 +225,13 @@ def _deformation_input(mesh, positions, keys):
     return keys[shape_keys.reference_key.name]
 
 
-def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed):
+def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed, spec=None):
     """Current targets (and derivative targets) in the rest frame.
 
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
     """
-    spec = method_spec(live)
+    spec = spec or method_spec(live)
     derivatives = None
     if spec.driven_by == CAGE:
         cage = settings.cage
@@ -333,12 +334,12 @@ def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.nda
 
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
-    spec = method_spec(live)
+    spec = frame_inputs.method_spec(live)
     empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
-    key = settings_key(live, empties)
+    key = settings_key(live, empties, spec)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
     frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed)
+    targets, derivatives = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed, spec)
     to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
     depths = _control_depths(settings, item.rest)
     signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),

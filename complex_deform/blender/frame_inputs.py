@@ -22,7 +22,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from . import rest, scene_io
+from ..core import methods
+from . import properties, rest, scene_io
 
 _pass: dict | None = None  # reads of the current update_scene pass, keyed by what was read
 _MISSING = object()
@@ -51,6 +52,19 @@ def _memo(key: tuple, depsgraph, read):
 
 
 # --- the shared inputs ------------------------------------------------------
+
+def method_spec(settings):
+    """``properties.method_spec`` without reading Method: the enum's value is the stored method number,
+    while reading the enum runs the Method list's function (50 us, most of a frame's settings reads)."""
+    number = settings.get("method")
+    for spec in methods.specs() if number is not None else ():
+        if spec.number == number:
+            if spec.requires is None or _memo(("available", spec.key), None, lambda: spec.available):
+                return spec
+            break  # not offered here: the enum says what it shows instead
+    return properties.method_spec(settings)
+
+
 
 def cage_problem(cage) -> str | None:
     if cage is None:
