@@ -106,3 +106,29 @@ def test_the_update_our_write_triggers_reads_no_inputs(scene, ext, monkeypatch):
     bpy.context.view_layer.update()  # a real change after it is read again
     assert len(reads) == 2
     assert np.abs(bs.data_positions(plane) - before).max() < 1e-5
+
+
+def test_planes_sharing_a_cage_read_it_once_per_update(scene, ext, monkeypatch):
+    scene_io = _module(ext, "scene_io")
+    cage = bs.bezier_circle(radius=3.0)
+    planes = [bs.grid(name=f"Part{index}", size=1.0, location=(x, 0, 0)) for index, x in enumerate((-1.2, 0, 1.2))]
+    for plane in planes:
+        assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
+    reads = []
+    real = scene_io.cage_world
+    monkeypatch.setattr(scene_io, "cage_world", lambda *args: reads.append(1) or real(*args))
+    before = [bs.data_positions(plane) for plane in planes]
+    cage.data.splines[0].bezier_points[1].co.y += 0.4
+    cage.data.update_tag()
+    bpy.context.view_layer.update()
+    assert len(reads) == 1
+    assert all(np.abs(bs.data_positions(p) - b).max() > 1e-3 for p, b in zip(planes, before))  # each one moved
+
+
+def test_the_stored_method_number_gives_the_methods_enum(scene, ext):
+    frame_inputs, properties = _module(ext, "frame_inputs"), _module(ext, "properties")
+    settings = bs.grid().complex_deform
+    assert frame_inputs.method_spec(settings) is properties.method_spec(settings)  # never set: the default
+    for identifier, *_ in properties.method_items():
+        settings.method = identifier
+        assert frame_inputs.method_spec(settings).blender_id == identifier == settings.method
