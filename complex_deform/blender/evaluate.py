@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from .. import core
-from ..core import depth, methods
+from ..core import bezier, depth, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .properties import method_spec
@@ -38,11 +38,31 @@ def _rotation_fixed(empty) -> bool:
     return empty is not None and empty.complex_deform.rotation == "FIXED"
 
 
+def _bezier_layout(key: tuple):
+    """The Bézier layout a frame's key ends with (see ``_targets``), or None."""
+    last = key[-1] if key else None
+    return last if isinstance(last, tuple) and last[:1] == ("BEZIER",) else None
+
+
+def _frame_deformer(item, data: rest.Rest, key: tuple):
+    """``build_deformer`` for a frame: a Bézier-composed deformer reuses the deformer already bound for
+    the outline (the one Bind built) instead of binding again."""
+    layout = _bezier_layout(key)
+    base = item.deformers.get(key[:-1]) if layout is not None else None
+    if base is None:
+        return build_deformer(data, key)
+    return bezier.compose(getattr(base, "deformer", base), scene_io.bezier_map(layout), data.cage)
+
+
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
     """``core.bind`` on the rest data for settings ``key`` (a ValueError says what is wrong).
 
     ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
+    A key ending in a Bézier layout gives that deformer composed with the cage's evaluation map.
     """
+    layout = _bezier_layout(key)
+    if layout is not None:
+        return bezier.compose(build_deformer(data, key[:-1], derivative), scene_io.bezier_map(layout), data.cage)
     spec = methods.by_blender_id(key[0])
     xy = scene_io.to_plane(data.xyz)
     if not spec.available:
@@ -226,10 +246,13 @@ def _deformation_input(mesh, positions, keys):
 
 
 def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed, spec=None):
-    """Current targets (and derivative targets) in the rest frame.
+    """Current targets (and derivative targets) in the rest frame, and the targets' layout.
 
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
+    The layout is None (targets are the cage's evaluated points or the
+    controls), or a plain Bézier cage's layout: the targets are then its
+    control points and handles, for a deformer composed with its evaluation map.
     """
     spec = spec or method_spec(live)
     derivatives = None
@@ -242,16 +265,19 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
             raise Fault(f"{problem}, then Rebind")
         frame_inputs.per_pose(("scale", cage.session_uid), frame_inputs.matrix_world(cage, depsgraph),
                               lambda: _check_cage_scale(cage, depsgraph))
+        controls = frame_inputs.cage_controls(cage, depsgraph) if spec.linear else None
+        if controls is not None and scene_io.bezier_map(controls[1]).shape[0] == data.cage.size:
+            return scene_io.to_plane(scene_io.transform(frame_inverse, controls[0])), None, controls[1]
         points = frame_inputs.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
-        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
+        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None, None
     locations, matrices = frame_inputs.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
     if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
         derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
-    return targets, derivatives
+    return targets, derivatives, None
 
 
 def _bound_empties(settings, data: rest.Rest) -> list:
@@ -339,7 +365,9 @@ def _inputs(obj, settings, live, item, depsgraph):
     key = settings_key(live, empties, spec)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
     frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed, spec)
+    targets, derivatives, layout = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed, spec)
+    if layout is not None:  # a Bézier cage: 3 columns per Bézier point, not one per evaluated point
+        key = (*key, layout)
     to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
     depths = _control_depths(settings, item.rest)
     signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
@@ -450,7 +478,7 @@ def _update(obj, depsgraph) -> bool:
     if signature == item.signature:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
-    deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
+    deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
     moved = deformer.deform(targets, derivatives)
     note = getattr(deformer, "message", "")
     item.note = note[:1].upper() + note[1:]

@@ -77,6 +77,11 @@ def cage_world(cage, depsgraph) -> np.ndarray:
     return _memo(("cage", cage.session_uid), depsgraph, lambda: scene_io.cage_world(cage, depsgraph))
 
 
+def cage_controls(cage, depsgraph):
+    """``scene_io.cage_controls_world``, once per pass (do not modify the array)."""
+    return _memo(("controls of", cage.session_uid), depsgraph, lambda: scene_io.cage_controls_world(cage, depsgraph))
+
+
 def control_empties(collection) -> list:
     if collection is None:
         return []

@@ -148,9 +148,16 @@ def _spline_polyline(spline) -> np.ndarray:
         co = np.empty(len(spline.points) * 4, dtype=np.float32)
         spline.points.foreach_get("co", co)
         return co.reshape(-1, 4)[:, :3].astype(np.float64)
+    controls, layout = _bezier_controls(spline)
+    return bezier_map(layout) @ controls
+
+
+def _bezier_controls(spline) -> tuple[np.ndarray, tuple]:
+    """A cyclic Bézier spline's controls ``(3 n, 3)`` (left handle, point, right handle per point) and its
+    layout ``("BEZIER", n, resolution, straight segments)``, which fixes the map to its evaluated points."""
     points = spline.bezier_points
     n = len(points)
-    controls = np.empty((n, 3, 3), dtype=np.float32)  # per point: left handle, point, right handle
+    controls = np.empty((n, 3, 3), dtype=np.float32)
     for index, attribute in enumerate(("handle_left", "co", "handle_right")):
         flat = np.empty(n * 3, dtype=np.float32)
         points.foreach_get(attribute, flat)
@@ -160,13 +167,28 @@ def _spline_polyline(spline) -> np.ndarray:
     points.foreach_get("handle_right_type", right)
     vector = _vector_handle_value()
     straight = (right == vector) & (np.roll(left, -1) == vector)  # segment i: point i to point i + 1
-    key = (n, spline.resolution_u, straight.tobytes())
-    matrix = _BEZIER_MAPS.get(key)
+    return controls.reshape(-1, 3).astype(np.float64), ("BEZIER", n, spline.resolution_u, straight.tobytes())
+
+
+def bezier_map(layout: tuple) -> np.ndarray:
+    """``core.bezier.evaluation_matrix`` of a layout from ``cage_controls_world`` (kept per layout)."""
+    matrix = _BEZIER_MAPS.get(layout)
     if matrix is None:
         if len(_BEZIER_MAPS) > 32:
             _BEZIER_MAPS.clear()
-        matrix = _BEZIER_MAPS[key] = bezier.evaluation_matrix(n, spline.resolution_u, True, straight)
-    return matrix @ controls.reshape(-1, 3).astype(np.float64)
+        _, n, resolution, straight = layout
+        matrix = _BEZIER_MAPS[layout] = bezier.evaluation_matrix(n, resolution, True, np.frombuffer(straight, bool))
+    return matrix
+
+
+def cage_controls_world(cage, depsgraph) -> tuple[np.ndarray, tuple] | None:
+    """A plain Bézier cage's world-space controls and layout (see ``_bezier_controls``); None where its
+    points must come from the evaluation (``cage_world``) or it is a Poly cage."""
+    evaluated = cage.evaluated_get(depsgraph)
+    if not evaluated.is_evaluated or not _points_are_exact(cage, depsgraph) or cage.data.splines[0].type != "BEZIER":
+        return None
+    controls, layout = _bezier_controls(evaluated.data.splines[0])
+    return transform(as_array(evaluated.matrix_world), controls), layout
 
 
 def _vector_handle_value() -> int:

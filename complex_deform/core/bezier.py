@@ -66,3 +66,28 @@ def stack_controls(left: np.ndarray, points: np.ndarray, right: np.ndarray) -> n
     controls = np.empty((3 * len(points),) + np.shape(points)[1:], dtype=np.result_type(left, points, right))
     controls[0::3], controls[1::3], controls[2::3] = left, points, right
     return controls
+
+
+def compose(deformer, evaluation: np.ndarray, rest_outline: np.ndarray, rows_per_block: int = 2048):
+    """``deformer`` (bound to the evaluated outline) driven by the Bézier controls instead.
+
+    ``deform(controls) == deformer.deform(evaluation @ controls)`` up to float32 rounding, with
+    ``3 n`` columns instead of one per evaluated point.  The product is formed in double precision,
+    a block of rows at a time.  ``rest_targets`` become the least-norm controls that evaluate to
+    ``rest_outline`` (the deformer's rest cage).
+    """
+    from dataclasses import replace
+
+    from .binding import Deformer
+
+    matrix = deformer.matrix
+    if type(deformer) is not Deformer or deformer.n_derivatives or matrix.shape[1] != evaluation.shape[0]:
+        raise ValueError(f"bezier: cannot compose a {type(deformer).__name__} with {matrix.shape[1]} targets "
+                         f"and derivative targets {deformer.n_derivatives} with a {evaluation.shape} map")
+    wide = np.complex128 if np.iscomplexobj(matrix) else np.float64
+    composed = np.empty((matrix.shape[0], evaluation.shape[1]), dtype=matrix.dtype)
+    for start in range(0, matrix.shape[0], rows_per_block):
+        rows = slice(start, start + rows_per_block)
+        composed[rows] = matrix[rows].astype(wide) @ evaluation
+    rest_controls = np.linalg.lstsq(evaluation, np.asarray(rest_outline, complex), rcond=None)[0]
+    return replace(deformer, matrix=composed, rest_targets=rest_controls)

@@ -16,6 +16,15 @@ def _module(ext, name):
     return importlib.import_module(f"{ext.__name__}.blender.{name}")
 
 
+def _count_cage_reads(scene_io, monkeypatch) -> list:
+    """Calls of either cage reader (evaluated points, or a Bézier cage's controls) are appended here."""
+    reads = []
+    for name in ("cage_world", "cage_controls_world"):
+        real = getattr(scene_io, name)
+        monkeypatch.setattr(scene_io, name, lambda *args, real=real: reads.append(1) or real(*args))
+    return reads
+
+
 def _bezier_cage(resolution=7):
     cage = bs.bezier_circle(radius=2.0, location=(0.3, -0.2, 0.1), rotation=(0.2, 0.1, 0.7), scale=(1.3, 0.8, 1))
     points = cage.data.splines[0].bezier_points
@@ -90,9 +99,7 @@ def test_the_update_our_write_triggers_reads_no_inputs(scene, ext, monkeypatch):
     cage = bs.bezier_circle(radius=2.2)
     assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
     point = cage.data.splines[0].bezier_points[0]
-    reads = []
-    real = scene_io.cage_world
-    monkeypatch.setattr(scene_io, "cage_world", lambda *args: reads.append(1) or real(*args))
+    reads = _count_cage_reads(scene_io, monkeypatch)
     point.co.x -= 0.3
     cage.data.update_tag()
     before = bs.data_positions(plane)
@@ -114,9 +121,7 @@ def test_planes_sharing_a_cage_read_it_once_per_update(scene, ext, monkeypatch):
     planes = [bs.grid(name=f"Part{index}", size=1.0, location=(x, 0, 0)) for index, x in enumerate((-1.2, 0, 1.2))]
     for plane in planes:
         assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
-    reads = []
-    real = scene_io.cage_world
-    monkeypatch.setattr(scene_io, "cage_world", lambda *args: reads.append(1) or real(*args))
+    reads = _count_cage_reads(scene_io, monkeypatch)
     before = [bs.data_positions(plane) for plane in planes]
     cage.data.splines[0].bezier_points[1].co.y += 0.4
     cage.data.update_tag()
@@ -132,3 +137,22 @@ def test_the_stored_method_number_gives_the_methods_enum(scene, ext):
     for identifier, *_ in properties.method_items():
         settings.method = identifier
         assert frame_inputs.method_spec(settings).blender_id == identifier == settings.method
+
+
+def test_a_bezier_cage_frame_multiplies_three_columns_per_bezier_point(scene, ext):
+    runtime, stored = _module(ext, "runtime"), _module(ext, "rest")
+    plane = bs.grid()
+    cage = bs.bezier_circle(radius=2.2)  # 4 Bézier points, resolution 12: 48 outline points
+    assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
+    rest = bs.data_positions(plane)
+    outline = bs.in_plane(bs.rest_frame(cage.matrix_world), bs.cage_points_world(cage))
+    reference = bs.core.bind("cauchy_green", outline, rest[:, 0] + 1j * rest[:, 1])
+    cage.data.splines[0].bezier_points[2].co += Vector((0.3, -0.5, 0))
+    cage.data.splines[0].bezier_points[2].handle_left.x += 0.2
+    cage.data.update_tag()
+    bpy.context.view_layer.update()
+    latest = next(reversed(runtime.entry(plane.name, stored.bind_id(plane.complex_deform)).deformers.values()))
+    assert latest.matrix.shape == (len(plane.data.vertices), 12)
+    moved = reference.deform(bs.in_plane(bs.rest_frame(cage.matrix_world), bs.cage_points_world(cage)))
+    got = bs.data_positions(plane)
+    assert np.abs(got[:, 0] + 1j * got[:, 1] - moved).max() < 1e-5 * 4.4

@@ -59,3 +59,37 @@ def test_bad_arguments_say_what_is_wrong():
         bezier.evaluation_matrix(4, 0)
     with pytest.raises(ValueError, match="one flag per segment"):
         bezier.evaluation_matrix(4, 3, True, [True])
+
+
+@pytest.mark.parametrize("method", ["cauchy_green", "szego", "mean_value"])
+def test_a_composed_deformer_moves_points_as_the_outline_deformer_does(method):
+    from complex_deform.core import bind
+
+    n, resolution = 8, 6
+    angles = 2 * np.pi * np.arange(n) / n
+    points = 2.0 * np.exp(1j * angles) * (1 + 0.1 * np.cos(3 * angles))
+    tangent = np.roll(points, -1) - np.roll(points, 1)
+    controls = bezier.stack_controls(points - tangent / 6, points, points + tangent / 6)
+    straight = np.zeros(n, bool)
+    straight[3] = True
+    evaluation = bezier.evaluation_matrix(n, resolution, True, straight)
+    outline = evaluation @ controls
+    inside = 0.6 * (RNG.random(400) - 0.5 + 1j * (RNG.random(400) - 0.5)) * 2
+    deformer = bind(method, outline, inside)
+    composed = bezier.compose(deformer, evaluation, outline, rows_per_block=97)  # blocks that do not divide m
+    assert composed.matrix.shape == (inside.size, 3 * n)
+    assert np.allclose(evaluation @ composed.rest_targets, outline)  # its rest controls evaluate to the rest cage
+    moved = controls * (1 + 0.2j) + 0.3 + 0.4 * RNG.normal(size=controls.size) * (1 + 1j)
+    size = np.ptp(outline.real)
+    expected = deformer.deform(evaluation @ moved)  # today's path: evaluate the curve, then the outline's matrix
+    assert np.abs(composed.deform(moved) - expected).max() < 1e-6 * size
+    assert np.abs(composed.deform(composed.rest_targets) - deformer.deform(outline)).max() < 1e-6 * size
+
+
+def test_compose_refuses_what_it_cannot_compose():
+    from complex_deform.core import bind
+
+    outline = np.exp(2j * np.pi * np.arange(12) / 12)
+    deformer = bind("cauchy_green", outline, np.array([0.1 + 0.1j]))
+    with pytest.raises(ValueError, match="cannot compose"):
+        bezier.compose(deformer, bezier.evaluation_matrix(5, 2), outline)  # 10 rows for 12 targets
