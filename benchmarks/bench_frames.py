@@ -1,6 +1,6 @@
 """Frame cost against Blender's Mesh Deform, interleaved in one process, over sizes an artist meets.
 
-    .venv/bin/python benchmarks/bench_frames.py [--frames 40] [--only artist,paper,planes,sizes]
+    .venv/bin/python benchmarks/bench_frames.py [--frames 40] [--only artist,paper,planes,sizes] [--vertices 4096]
 
 Each row builds one scene holding both contenders: our plane(s) bound to a
 cage curve or to control empties, and a twin plane with a Mesh Deform
@@ -10,7 +10,10 @@ prism.  Frames alternate: move our inputs and let the depsgraph evaluate
 points and evaluate.  "playback": every cage point or empty moves;
 "edit": one of them moves (an artist dragging).  Medians of ``--frames``
 frames per contender; ratio = Mesh Deform's median / ours (above 1: we are
-faster).  Groups of rows:
+faster).  "handler CPU": the main thread's CPU time inside the depsgraph
+handlers during our playback frames (our Python alone, immune to the
+scheduling delays a loaded machine adds to the wall-clock medians).  Groups
+of rows:
 
 - artist: what Add Cage gives (4096 vertices, 24-point cage, 6 controls), every method;
 - paper:  12321 vertices, 272-point cage, 26 controls, every method;
@@ -21,6 +24,7 @@ faster).  Groups of rows:
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
 import sys
 import time
@@ -178,6 +182,35 @@ def build(case: Case):
     return move_ours, move_prism
 
 
+class HandlerClock:
+    """CPU time of the main thread between a probe before and one after the other depsgraph handlers."""
+
+    def __init__(self):
+        self.spent = 0.0
+        self._started = 0.0
+
+    def __enter__(self):
+        handlers = bpy.app.handlers.depsgraph_update_post
+        handlers.insert(0, self._start)
+        handlers.append(self._stop)
+        return self
+
+    def __exit__(self, *_exc):
+        handlers = bpy.app.handlers.depsgraph_update_post
+        handlers.remove(self._start)
+        handlers.remove(self._stop)
+
+    def _start(self, *_args):
+        self._started = time.thread_time()
+
+    def _stop(self, *_args):
+        self.spent += time.thread_time() - self._started
+
+    def take(self) -> float:
+        spent, self.spent = self.spent, 0.0
+        return spent
+
+
 def timed_update() -> float:
     started = time.perf_counter()
     bpy.context.view_layer.update()
@@ -187,17 +220,22 @@ def timed_update() -> float:
 def measure(case: Case, frames: int) -> dict:
     move_ours, move_prism = build(case)
     result = {}
-    for kind, all_of_them in (("playback", True), ("edit", False)):
-        ours, theirs = [], []
-        for step in range(frames + 2):  # two warm-up frames
-            move_ours(step, all_of_them)
-            t_ours = timed_update()
-            move_prism(step, all_of_them)
-            t_theirs = timed_update()
-            if step >= 2:
-                ours.append(t_ours)
-                theirs.append(t_theirs)
-        result[kind] = (1e3 * statistics.median(ours), 1e3 * statistics.median(theirs))
+    with HandlerClock() as clock:
+        for kind, all_of_them in (("playback", True), ("edit", False)):
+            ours, theirs, cpu = [], [], []
+            for step in range(frames + 2):  # two warm-up frames
+                move_ours(step, all_of_them)
+                clock.take()
+                t_ours = timed_update()
+                t_cpu = clock.take()
+                move_prism(step, all_of_them)
+                t_theirs = timed_update()
+                if step >= 2:
+                    ours.append(t_ours)
+                    theirs.append(t_theirs)
+                    cpu.append(t_cpu)
+            result[kind] = (1e3 * statistics.median(ours), 1e3 * statistics.median(theirs),
+                            1e3 * statistics.median(cpu))
     errors = [o.complex_deform.last_error for o in bpy.data.objects if o.type == "MESH"
               and o.complex_deform.is_bound and o.complex_deform.last_error]
     assert not errors, errors
@@ -205,11 +243,12 @@ def measure(case: Case, frames: int) -> dict:
 
 
 def methods() -> list[str]:
-    settings = bpy.types.Object.bl_rna.properties["complex_deform"].fixed_type
-    return [item.identifier for item in settings.properties["method"].enum_items]
+    """Every Method the installed extension offers (its list is built by a function: read that)."""
+    properties = importlib.import_module(f"{blender_env.EXTENSION_MODULE}.blender.properties")
+    return [item[0] for item in properties.method_items()]
 
 
-def cases(groups: set[str]) -> list[Case]:
+def cases(groups: set[str], vertices_only: set[int] | None = None) -> list[Case]:
     rows = []
     if "artist" in groups:
         rows += [Case("artist", m, 4096, 24, controls=6) for m in methods()]
@@ -219,7 +258,7 @@ def cases(groups: set[str]) -> list[Case]:
         rows += [Case("planes", m, 4096, 24, controls=6, planes=p) for m in ("P2P", "CAUCHY_GREEN")
                  for p in (1, 10, 20)]
     if "sizes" in groups:
-        for vertices in GRID_SIDE:
+        for vertices in (v for v in GRID_SIDE if vertices_only is None or v in vertices_only):
             for points in (24, 72, 272):
                 for kind in ("POLY", "BEZIER"):
                     if vertices == 250000 and (points != 24 or kind != "POLY"):
@@ -232,17 +271,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=40)
     parser.add_argument("--only", default="artist,paper,planes,sizes", help="comma-separated groups")
+    parser.add_argument("--vertices", default="", help="comma-separated vertex counts: limit the sizes group to them")
     args = parser.parse_args()
     blender_env.install_extension()
     print(f"Blender {bpy.app.version_string}; medians of {args.frames} interleaved frames; "
           "ratio = Mesh Deform / ours")
     print(f"{'group':<7}{'method':<15}{'verts':>7}{'cage':>11}{'ctl':>4}{'planes':>7}"
-          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}")
-    for case in cases(set(args.only.split(","))):
-        (play, md_play), (edit, md_edit) = measure(case, args.frames).values()
+          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}{'handler CPU':>12}")
+    vertices_only = {int(v) for v in args.vertices.split(",")} if args.vertices else None
+    for case in cases(set(args.only.split(",")), vertices_only):
+        (play, md_play, cpu), (edit, md_edit, _) = measure(case, args.frames).values()
         cage = f"{case.cage_points} {case.cage_type.lower()}"
         print(f"{case.group:<7}{case.method:<15}{case.vertices:>7}{cage:>11}{case.controls:>4}{case.planes:>7}"
-              f"{play:>9.3f}{md_play:>8.3f}{md_play / play:>7.2f}{edit:>9.3f}{md_edit:>8.3f}{md_edit / edit:>7.2f}",
+              f"{play:>9.3f}{md_play:>8.3f}{md_play / play:>7.2f}{edit:>9.3f}{md_edit:>8.3f}{md_edit / edit:>7.2f}"
+              f"{cpu:>12.3f}",
               flush=True)
 
 

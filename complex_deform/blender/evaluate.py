@@ -12,23 +12,24 @@ import time
 import numpy as np
 
 from .. import core
-from ..core import depth, methods
-from . import guards, overlay, preferences, rest, runtime, scene_io
+from ..core import bezier, depth, methods
+from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
 
 
-def settings_key(settings, empties=None) -> tuple:
+def settings_key(settings, empties=None, spec=None) -> tuple:
     """The settings a deformer depends on (other than the rest data): the method, its parameters'
     values and, where the method takes it, which control ``empties`` have a Fixed rotation
-    (default: the empties in Controls now)."""
-    spec = methods.by_blender_id(settings.method)
+    (default: the empties in Controls now).  ``spec``: the settings' method spec, if the caller
+    has read it (reading Method runs the Method list's function)."""
+    spec = spec or methods.by_blender_id(settings.method)
     values = tuple(getattr(settings, parameter.setting) for parameter in spec.parameters)
     if not spec.takes_control_rotation:
-        return (settings.method, *values)
+        return (spec.blender_id, *values)
     if empties is None:
         empties = scene_io.control_empties(settings.controls)
-    return (settings.method, *values, tuple(_rotation_fixed(empty) for empty in empties))
+    return (spec.blender_id, *values, tuple(_rotation_fixed(empty) for empty in empties))
 
 
 def _rotation_fixed(empty) -> bool:
@@ -36,11 +37,31 @@ def _rotation_fixed(empty) -> bool:
     return empty is not None and empty.complex_deform.rotation == "FIXED"
 
 
+def _bezier_layout(key: tuple):
+    """The Bézier layout a frame's key ends with (see ``_targets``), or None."""
+    last = key[-1] if key else None
+    return last if isinstance(last, tuple) and last[:1] == ("BEZIER",) else None
+
+
+def _frame_deformer(item, data: rest.Rest, key: tuple):
+    """``build_deformer`` for a frame: a Bézier-composed deformer reuses the deformer already bound for
+    the outline (the one Bind built) instead of binding again."""
+    layout = _bezier_layout(key)
+    base = item.deformers.get(key[:-1]) if layout is not None else None
+    if base is None:
+        return build_deformer(data, key)
+    return bezier.compose(getattr(base, "deformer", base), scene_io.bezier_map(layout), data.cage)
+
+
 def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
     """``core.bind`` on the rest data for settings ``key`` (a Fault or InputError says what is wrong).
 
     ``derivative`` binds the map's derivative ``g'`` instead (conformal methods; the distortion overlay).
+    A key ending in a Bézier layout gives that deformer composed with the cage's evaluation map.
     """
+    layout = _bezier_layout(key)
+    if layout is not None:
+        return bezier.compose(build_deformer(data, key[:-1], derivative), scene_io.bezier_map(layout), data.cage)
     spec = methods.by_blender_id(key[0])
     xy = scene_io.to_plane(data.xyz)
     if not spec.available:
@@ -223,32 +244,39 @@ def _deformation_input(mesh, positions, keys):
     return keys[shape_keys.reference_key.name]
 
 
-def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed):
-    """Current targets (and derivative targets) in the rest frame.
+def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed, spec=None):
+    """Current targets (and derivative targets) in the rest frame, and the targets' layout.
 
     Pointers come from ``settings``, method and options from ``live`` (the
     same group today; kept apart so a caller may pass other option values).
+    The layout is None (targets are the cage's evaluated points or the
+    controls), or a plain Bézier cage's layout: the targets are then its
+    control points and handles, for a deformer composed with its evaluation map.
     """
-    spec = methods.by_blender_id(live.method)
+    spec = spec or methods.by_blender_id(live.method)
     derivatives = None
     if spec.driven_by == CAGE:
         cage = settings.cage
         if cage is None:
             raise Fault("the cage curve is gone (deleted or cleared): set Cage again and Rebind")
-        problem = scene_io.cage_problem(cage)
+        problem = frame_inputs.cage_problem(cage)
         if problem:
             raise Fault(f"{problem}, then Rebind")
-        _check_cage_scale(cage, depsgraph)
-        points = scene_io.cage_world(cage, depsgraph)
+        frame_inputs.per_pose(("scale", cage.session_uid), frame_inputs.matrix_world(cage, depsgraph),
+                              lambda: _check_cage_scale(cage, depsgraph))
+        controls = frame_inputs.cage_controls(cage, depsgraph) if spec.linear else None
+        if controls is not None and scene_io.bezier_map(controls[1]).shape[0] == data.cage.size:
+            return scene_io.to_plane(scene_io.transform(frame_inverse, controls[0])), None, controls[1]
+        points = frame_inputs.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
-        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None
-    locations, matrices = scene_io.empties_world(empties, depsgraph)
+        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None, None
+    locations, matrices = frame_inputs.empties_world(empties, depsgraph)
     targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
     if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
         derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
-    return targets, derivatives
+    return targets, derivatives, None
 
 
 def _bound_empties(settings, data: rest.Rest) -> list:
@@ -256,8 +284,8 @@ def _bound_empties(settings, data: rest.Rest) -> list:
     which were removed from Controls or added to it since."""
     import bpy
 
-    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
-    now = scene_io.control_empties(settings.controls)
+    empties = frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get)
+    now = frame_inputs.control_empties(settings.controls)
     removed = [name for empty, name in zip(empties, data.control_names) if empty is None or empty not in now]
     added = [empty.name for empty in now if empty not in empties]
     if removed or added:
@@ -312,31 +340,32 @@ def refresh(obj, context, force: bool = False) -> bool:
     return update(obj, context.evaluated_depsgraph_get())
 
 
-def current_frame(settings, data: rest.Rest, depsgraph) -> np.ndarray:
-    """The binding's frame now: the cage object's current location and rotation.
+def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.ndarray]:
+    """The binding's frame now and its inverse: the cage object's current location and rotation.
 
     The plane is carried with the cage object (also when it tilts out of its
     plane); without a cage it stays in the frame it was bound in.
     """
     cage = settings.cage
-    if cage is None or not data.cage.size:
-        return data.frame
-    evaluated = cage.evaluated_get(depsgraph)
-    if not evaluated.is_evaluated:
-        return data.frame  # reading the cage reports why
-    return scene_io.rigid_frame(evaluated.matrix_world)
+    matrix = None
+    if cage is not None and data.cage.size:
+        matrix = frame_inputs.matrix_world(cage, depsgraph, only_evaluated=True)
+    if matrix is None:  # no cage, or it is not evaluated here (reading the cage reports why)
+        return data.frame, frame_inputs.inverse_frame(data.frame)
+    return frame_inputs.rigid_frame(matrix)
 
 
 def _inputs(obj, settings, live, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
-    spec = methods.by_blender_id(live.method)
+    spec = frame_inputs.method_spec(live)
     empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
-    key = settings_key(live, empties)
+    key = settings_key(live, empties, spec)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
-    frame = current_frame(settings, item.rest, depsgraph)
-    targets, derivatives = _targets(settings, live, item.rest, depsgraph, np.linalg.inv(frame), empties, fixed)
-    evaluated = obj.evaluated_get(depsgraph)
-    to_local = np.linalg.inv(scene_io.as_array(evaluated.matrix_world)) @ frame
+    frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
+    targets, derivatives, layout = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed, spec)
+    if layout is not None:  # a Bézier cage: 3 columns per Bézier point, not one per evaluated point
+        key = (*key, layout)
+    to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
     depths = _control_depths(settings, item.rest)
     signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
                  None if depths is None else depths.tobytes())
@@ -349,8 +378,7 @@ def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
         return None
     import bpy
 
-    empties = rest.bound_empties(settings, data.control_names, bpy.data.objects.get)
-    depths = np.array([0.0 if e is None else e.complex_deform.depth for e in empties])
+    depths = frame_inputs.depths(frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get))
     return depths if depths.any() else None
 
 
@@ -448,7 +476,7 @@ def _update(obj, depsgraph) -> bool:
     if signature == item.signature:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
-    deformer = runtime.deformer(item, key, lambda: core.live(build_deformer(data, key)))
+    deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
     moved = deformer.deform(targets, derivatives)
     note = getattr(deformer, "message", "")
     item.note = note[:1].upper() + note[1:]
@@ -484,8 +512,7 @@ def inputs_of(obj) -> set[int]:
     if settings.cage is not None:
         ids.update((settings.cage.session_uid, settings.cage.data.session_uid))
     if settings.controls is not None:
-        ids.add(settings.controls.session_uid)
-        ids.update(e.session_uid for e in settings.controls.all_objects)
+        ids.update(frame_inputs.control_ids(settings.controls))
     return ids
 
 
@@ -495,12 +522,15 @@ def update_scene(depsgraph, changed: set[int] | None = None) -> int:
 
     scene_objects = depsgraph.scene.objects
     written = 0
-    for obj in _bound_objects(bpy.data.objects):
-        if scene_objects.get(obj.name) is None:
-            continue
-        if changed is not None and not (changed & inputs_of(obj)):
-            continue
-        written += update(obj, depsgraph)
+    with frame_inputs.shared_reads(depsgraph):  # planes sharing a cage or Controls read them once
+        for obj in _bound_objects(bpy.data.objects):
+            if scene_objects.get(obj.name) is None:
+                continue
+            if changed is not None and not (changed & inputs_of(obj)):
+                continue
+            if update(obj, depsgraph):
+                frame_inputs.note_written(obj)
+                written += 1
     return written
 
 

@@ -14,6 +14,7 @@ or None) and returns a ``binding.Deformer``.
 from __future__ import annotations
 from .errors import InputError
 
+import functools
 import importlib.util
 from dataclasses import dataclass
 from typing import Callable
@@ -62,7 +63,13 @@ class MethodSpec:
     @property
     def available(self) -> bool:
         """Whether it can run here (its optional dependency imports)."""
-        return self.requires is None or importlib.util.find_spec(self.requires) is not None
+        return self.requires is None or _importable(self.requires)
+
+
+@functools.lru_cache(maxsize=None)
+def _importable(module: str) -> bool:
+    # Looked up once: Blender asks for the Method list on every read of Method.
+    return importlib.util.find_spec(module) is not None
 
 
 _registry: dict[str, MethodSpec] = {}
