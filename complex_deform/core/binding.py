@@ -20,8 +20,10 @@ from .errors import InputError
 from .harmonic_coordinates import harmonic
 from .mean_value_coordinates import mean_value
 from .methods import CAGE, CONTROLS, MethodSpec, Parameter
-from .moving_least_squares import RigidMLS, check_distinct, mls, working_bytes  # check_distinct: chunked
+from ._shared import CHUNK_ENTRIES, check_memory, check_work_memory, no_params
+from .moving_least_squares import RigidMLS, mls, working_bytes
 from .geometry import (
+    check_distinct,
     Cage,
     as_points,
     check_inside,
@@ -191,22 +193,6 @@ def _storage_dtypes(dtype):
     return complex_dtype, np.dtype(real_dtype)
 
 
-def _check_memory(m: int, k: int, itemsize: int, limit: int, method: str, working: int = 0) -> None:
-    """Refuse, before any work, a bind whose matrix and temporaries exceed ``limit`` bytes."""
-    need = m * k * itemsize + working
-    if need > limit:
-        raise InputError(memory_message(f"the {method} matrix for {m} points x {k} columns", need, limit))
-
-
-def memory_message(what: str, need: int, limit: int) -> str:
-    """The over-budget message (the Blender side names its own settings for the last clause)."""
-    return (
-        f"bind: {what} needs {need / 2**20:.0f} MiB, over the limit of "
-        f"{limit / 2**20:.0f} MiB; use fewer mesh vertices, a cage with fewer points, a "
-        "control-point method (P2P stores one column per control point), or raise memory_limit"
-    )
-
-
 def _narrowed(matrix: np.ndarray, dtype, centred_rest: np.ndarray, scale: float) -> np.ndarray:
     """``matrix`` as ``dtype``, unless float32 rounding of its entries could move a point by more
     than ``STORAGE_TOL`` of ``scale`` at rest (large cancelling coefficients: exact pins on thin
@@ -215,16 +201,6 @@ def _narrowed(matrix: np.ndarray, dtype, centred_rest: np.ndarray, scale: float)
         return matrix
     bound = np.finfo(np.float32).eps * float((np.abs(matrix) @ np.abs(centred_rest)).max(initial=0.0))
     return matrix if bound > STORAGE_TOL * scale else matrix.astype(dtype)
-
-
-def _check_work_memory(need: int, limit: int, method: str, n: int) -> None:
-    """Refuse, before any work, a bind whose intermediates exceed the limit."""
-    if need > limit:
-        raise InputError(
-            f"bind: {method} on a {n}-point cage needs about {need / 2**20:.0f} MiB while it "
-            f"binds, over the Memory Limit of {limit / 2**20:.0f} MiB; use a cage with fewer "
-            "points or raise the Memory Limit in the extension's preferences"
-        )
 
 
 def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow_outside: bool,
@@ -305,18 +281,9 @@ def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
     return polygon_scale(everything) if everything.size else 1.0
 
 
-def _no_params(method: str, params: dict, allowed=()):
-    unknown = set(params) - set(allowed)
-    if unknown:
-        raise InputError(
-            f"{method}: unknown parameter(s) {', '.join(sorted(unknown))}; "
-            f"it accepts {', '.join(allowed) or 'none'}"
-        )
-
-
 def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
-    _no_params("cauchy_green", params)
-    _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
+    no_params("cauchy_green", params)
+    check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
     return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
@@ -324,9 +291,9 @@ def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, d
 
 def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
 
-    _no_params("szego", params, ("samples_per_edge",))
-    _check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
-    _check_work_memory(szego.work_bytes(cage.n, params.get("samples_per_edge"))
+    no_params("szego", params, ("samples_per_edge",))
+    check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
+    check_work_memory(szego.work_bytes(cage.n, params.get("samples_per_edge"))
                        + z.size * cage.n * complex_dtype.itemsize, memory_limit, "Szegő", cage.n)
     M = szego.szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
@@ -336,13 +303,13 @@ def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivati
 
 def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
 
-    _no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
-    constraints = controls.size + p2p._derivative_indices(params.get("derivative_targets"), controls.size).size
-    _check_work_memory(p2p.work_bytes(cage.n, constraints, params.get("samples_per_edge", p2p.DEFAULT_SAMPLES_PER_EDGE))
+    no_params("p2p", params, ("smoothness", "samples_per_edge", "exact", "derivative_targets", "derivative_weight"))
+    constraints = controls.size + p2p.derivative_indices(params.get("derivative_targets"), controls.size).size
+    check_work_memory(p2p.work_bytes(cage.n, constraints, params.get("samples_per_edge", p2p.DEFAULT_SAMPLES_PER_EDGE))
                        + z.size * constraints * complex_dtype.itemsize, memory_limit, "P2P", cage.n)
     N = p2p.p2p_correction(cage, controls, internal_order=True, **params)
     p, k = controls.size, N.shape[1]
-    _check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
+    check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
     matrix = np.empty((z.size, k), dtype=np.complex128)
     _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
     centred_rest = np.append(controls - (controls.mean() if p else 0), np.ones(k - p))
@@ -363,11 +330,11 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
 def _bind_mls(kind):
     def build(*, cage, z, controls, complex_dtype, real_dtype, memory_limit, allow_outside, params, **_):
 
-        _no_params(f"mls_{kind}", params, ("alpha",))
+        no_params(f"mls_{kind}", params, ("alpha",))
         if controls.size == 0:
             raise InputError(f"control_points: MLS {kind} needs at least one control point")
         itemsize = real_dtype.itemsize if kind == "affine" else complex_dtype.itemsize
-        _check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
+        check_memory(z.size, 2 * controls.size if kind == "rigid" else controls.size,
                       itemsize, memory_limit, f"MLS {kind}", working_bytes(controls.size))
         if cage is not None and not allow_outside:
             check_inside(cage, z, "points")  # the API's promise: a cage bounds the points too
@@ -389,15 +356,15 @@ def _bind_real(name):
         itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
         # Checked before anything that costs m x n work (the inside test does).  Mean
         # value's chunks hold about 8 complex temporaries; harmonic budgets its own mesh.
-        working = cg.CHUNK_ENTRIES * 8 * 16 if name == "mean_value" else 0
-        _check_memory(z.size, cage.n, itemsize, memory_limit, name, working)
+        working = CHUNK_ENTRIES * 8 * 16 if name == "mean_value" else 0
+        check_memory(z.size, cage.n, itemsize, memory_limit, name, working)
         if name == "mean_value":
-            _no_params(name, params)
+            no_params(name, params)
             if not allow_outside:
                 check_inside(cage, z, "points")
             weights = mean_value(cage, z)
         else:
-            _no_params(name, params, ("resolution",))
+            no_params(name, params, ("resolution",))
             weights = harmonic(cage, z, memory_limit=memory_limit - z.size * cage.n * itemsize, **params)
         # The baselines return caller order already (they take the Cage).
         return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices), row_sum=1.0)

@@ -23,19 +23,13 @@ coordinates sum to zero).
 
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from .geometry import BOUNDARY_TOL, Cage, as_points, make_cage, project_onto_segments
+from ._shared import map_chunks
 from .errors import InputError
 
 TWO_PI_I = 2j * np.pi
-# Rows per chunk: keeps each complex128 temporary near 16 MB for n = 272.
-CHUNK_ENTRIES = 1 << 20
-
-
 def _raw_angles(cage: Cage, z: np.ndarray):
     """``z_j - z`` over the closed vertex list, their log moduli, and each edge's angle."""
     closed = np.append(cage.vertices, cage.vertices[0])
@@ -63,7 +57,7 @@ def _on_the_boundary(cage: Cage, z: np.ndarray, rows: np.ndarray):
     return (np.concatenate(parts) for parts in zip(*found))
 
 
-def _edge_logs(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
+def edge_logs(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
     """Per-point, per-edge quantities for a chunk of points.
 
     Returns ``B`` (``z_j - z``), ``B_next`` (``z_{j+1} - z``), ``L`` (edge
@@ -112,7 +106,7 @@ def _sample_logs(cage: Cage, z: np.ndarray, edge: np.ndarray):
     return B_closed, log_abs, angle
 
 
-def _vertex_limits(cage: Cage, vertex: np.ndarray) -> np.ndarray:
+def vertex_limits(cage: Cage, vertex: np.ndarray) -> np.ndarray:
     """Joint limit of the two adjacent edges' terms at each listed vertex."""
     A = cage.edges
     previous = cage.vertices[vertex - 1] - cage.vertices[vertex]
@@ -122,20 +116,20 @@ def _vertex_limits(cage: Cage, vertex: np.ndarray) -> np.ndarray:
     return np.log(np.abs(A[vertex] / A[vertex - 1])) + 1j * (2 * np.pi - theta)
 
 
-def _coordinates_chunk(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
-    """Cauchy–Green rows (internal vertex order) and winding numbers (``edge``: see _edge_logs)."""
-    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z, edge)
+def coordinates_chunk(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
+    """Cauchy–Green rows (internal vertex order) and winding numbers (``edge``: see edge_logs)."""
+    B, B_next, L, winding, rows, vertex = edge_logs(cage, z, edge)
     L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
     C = B_next * L
     to_next = np.multiply(B, L, out=L)  # edge e's share of vertex e+1, negated
     C[:, 1:] -= to_next[:, :-1]
     C[:, 0] -= to_next[:, -1]
     if rows.size:
-        C[rows, vertex] += _vertex_limits(cage, vertex) / TWO_PI_I
+        C[rows, vertex] += vertex_limits(cage, vertex) / TWO_PI_I
     return C, winding
 
 
-def _derivative_chunk(cage: Cage, z: np.ndarray, order: int, edge: np.ndarray | None = None):
+def derivative_chunk(cage: Cage, z: np.ndarray, order: int, edge: np.ndarray | None = None):
     """Derivative coordinates (internal vertex order) and winding numbers."""
     near = np.abs(cage.vertices[None, :] - z[:, None]) <= BOUNDARY_TOL * cage.scale
     if near.any():
@@ -144,38 +138,12 @@ def _derivative_chunk(cage: Cage, z: np.ndarray, order: int, edge: np.ndarray | 
             f"derivative coordinates are singular at cage vertices: a point at "
             f"({at.real:.6g}, {at.imag:.6g}) sits on a cage vertex; move it off the vertex"
         )
-    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z, edge)
+    B, B_next, L, winding, rows, vertex = edge_logs(cage, z, edge)
     if order == 1:
         per_edge = L / cage.edges[None, :]
     else:
         per_edge = 1.0 / (B * B_next)
     return (np.roll(per_edge, 1, axis=1) - per_edge) / TWO_PI_I, winding
-
-
-def _chunk_rows(n: int) -> int:
-    return max(64, CHUNK_ENTRIES // max(n, 1))
-
-
-def map_chunks(cage: Cage, z: np.ndarray, work, out: np.ndarray):
-    """Fill ``out[rows]`` with ``work(z[rows], rows)`` chunk by chunk, on a few threads.
-
-    NumPy releases the GIL inside its loops, so two threads nearly halve the
-    time on two cores; each chunk owns its slice of ``out``.
-    """
-    step = _chunk_rows(cage.n)
-    slices = [slice(s, min(s + step, z.size)) for s in range(0, z.size, step)]
-
-    def fill(rows):
-        out[rows] = work(z[rows], rows)
-
-    workers = min(len(slices), os.cpu_count() or 1, 4)
-    if workers <= 1 or len(slices) == 1:
-        for rows in slices:
-            fill(rows)
-    else:
-        with ThreadPoolExecutor(workers) as pool:
-            list(pool.map(fill, slices))
-    return out
 
 
 def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray,
@@ -193,9 +161,9 @@ def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: 
 
     def work(points, rows):
         if order:
-            C, winding[rows] = _derivative_chunk(cage, points, order)
+            C, winding[rows] = derivative_chunk(cage, points, order)
         else:
-            C, winding[rows] = _coordinates_chunk(cage, points)
+            C, winding[rows] = coordinates_chunk(cage, points)
         if columns is not None:
             C = C[:, columns]
         return C if right is None else C @ right

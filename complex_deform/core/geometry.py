@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
+from ._shared import chunk_rows
 from .errors import InputError
 
 # Relative tolerances, scaled by the cage's size (its bounding-box diagonal).
@@ -130,7 +131,7 @@ def _segments_near(p1, p2, q1, q2, eps):
         | on_segment(p1, p2, q1, d3) | on_segment(p1, p2, q2, d4)
 
 
-def _segments_intersect(p1, p2, q1, q2, eps=None):
+def segments_intersect(p1, p2, q1, q2, eps=None):
     """Exact proper-or-touching intersection test of segments p and q (vectorised over q).
 
     With ``eps`` (outline simplification keeps a margin) the tolerant test instead.
@@ -171,7 +172,7 @@ def find_self_intersection(polygon: np.ndarray):
         j = np.arange(i + 2, n if i > 0 else n - 1)
         if j.size == 0:
             continue
-        hits = _segments_intersect(a[i], b[i], a[j], b[j])
+        hits = segments_intersect(a[i], b[i], a[j], b[j])
         if hits.any():
             return i, int(j[np.argmax(hits)])
     return None
@@ -381,14 +382,23 @@ def check_inside(cage: Cage, z: np.ndarray, name: str) -> None:
 
 
 def check_distinct(z: np.ndarray, scale: float, name: str) -> None:
-    """Raise ``ValueError`` if two points coincide (relative to ``scale``)."""
-    if z.size < 2:
-        return
-    gaps = np.abs(z[:, None] - z[None, :])
-    np.fill_diagonal(gaps, np.inf)
-    i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
-    if gaps[i, j] <= COINCIDENT_TOL * scale:
-        raise InputError(
-            f"{name}: points {min(i, j)} and {max(i, j)} coincide "
-            f"at ({z[i].real:.6g}, {z[i].imag:.6g}); move or delete one of them"
-        )
+    """Raise ``InputError`` if two points coincide (relative to ``scale``).
+
+    Pairwise gaps chunk by chunk, so the check holds at most one chunk of
+    the ``(p, p)`` gaps (never the whole ``(p, p)`` matrix).
+    """
+    step = chunk_rows(z.size)
+    for start in range(0, z.size, step):
+        block = z[start:start + step]
+        gaps = np.abs(block[:, None] - z[None, :])
+        rows = np.arange(block.size)
+        gaps[rows, start + rows] = np.inf
+        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+        if gaps[i, j] <= COINCIDENT_TOL * scale:
+            a, b = sorted((start + int(i), int(j)))
+            raise InputError(
+                f"{name}: points {a} and {b} coincide at ({z[a].real:.6g}, {z[a].imag:.6g}); "
+                "move or delete one of them"
+            )
+
+

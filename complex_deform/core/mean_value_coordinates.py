@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green_coordinates import map_chunks
+from ._shared import map_chunks
 from .geometry import Cage, as_points, make_cage
 
 # A point this close to a vertex (relative to the cage size) is at the vertex.
@@ -43,7 +43,7 @@ def mean_value(cage, z) -> np.ndarray:
     z = as_points(z, "points")
     out = np.empty((z.size, cage.n), dtype=np.float64)
     # Reordered chunk by chunk: no (m, n) copy at the end.
-    map_chunks(cage, z, lambda points, _: cage.to_caller(_coordinates_chunk(cage, points)), out)
+    map_chunks(cage, z, lambda points, _: cage.to_caller(coordinates_chunk(cage, points)), out)
     return out
 
 
@@ -69,7 +69,7 @@ def _half_angle_tangents(s: np.ndarray, r: np.ndarray):
     return tangents, on_edge
 
 
-def _coordinates_chunk(cage: Cage, z: np.ndarray) -> np.ndarray:
+def coordinates_chunk(cage: Cage, z: np.ndarray) -> np.ndarray:
     """Coordinates of a chunk of points, internal (counter-clockwise) order."""
     s = cage.vertices[None, :] - z[:, None]
     r = np.abs(s)

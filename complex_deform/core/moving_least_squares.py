@@ -37,9 +37,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green_coordinates import _chunk_rows
+from ._shared import chunk_rows, row_chunks
 from .errors import InputError
-from .geometry import COINCIDENT_TOL, as_points, polygon_scale
+from .geometry import COINCIDENT_TOL, as_points, check_distinct, polygon_scale
 
 KINDS = ("similarity", "affine")
 # The largest alpha accepted (weights fall off like distance**(-2 alpha);
@@ -79,7 +79,7 @@ def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0, dtype=N
         _check_not_collinear(controls)
     coefficients = _similarity_chunk if kind == "similarity" else _affine_chunk
     out = np.empty((z.size, controls.size), dtype=dtype)
-    for rows in _row_chunks(z.size, controls.size):
+    for rows in row_chunks(z.size, controls.size):
         fit = _Fit(controls, z[rows], alpha, rank=3 if kind == "affine" else 2)
         out[rows] = _finite(coefficients(fit), kind)
     return out
@@ -87,7 +87,7 @@ def mls(control_points, z, kind: str = "similarity", alpha: float = 1.0, dtype=N
 
 def working_bytes(n_controls: int) -> int:
     """Bytes of temporaries ``mls`` and :class:`RigidMLS` hold at once (one chunk)."""
-    return _chunk_rows(n_controls) * n_controls * WORK_BYTES_PER_ENTRY
+    return chunk_rows(n_controls) * n_controls * WORK_BYTES_PER_ENTRY
 
 
 class RigidMLS:
@@ -115,7 +115,7 @@ class RigidMLS:
         self._rotation = np.empty((z.size, p), dtype=dtype)
         self._centroid = np.empty((z.size, p), dtype=real_dtype)
         self._offset = np.empty(z.size, dtype=dtype)
-        for rows in _row_chunks(z.size, p):
+        for rows in row_chunks(z.size, p):
             fit = _Fit(self.control_points, z[rows], alpha, rank=2)
             self._rotation[rows] = _finite(fit.weights * np.conj(fit.centred) * fit.offset[:, None], "rigid")
             self._centroid[rows] = _finite(fit.weights / fit.total[:, None], "rigid")
@@ -270,28 +270,3 @@ def _check_not_collinear(controls: np.ndarray) -> None:
         )
 
 
-def check_distinct(z: np.ndarray, scale: float, name: str) -> None:
-    """Raise ``InputError`` if two points coincide (relative to ``scale``).
-
-    Pairwise gaps chunk by chunk, so the check holds at most one chunk of
-    the ``(p, p)`` gaps (``geometry.check_distinct`` holds them all).
-    """
-    step = _chunk_rows(z.size)
-    for start in range(0, z.size, step):
-        block = z[start:start + step]
-        gaps = np.abs(block[:, None] - z[None, :])
-        rows = np.arange(block.size)
-        gaps[rows, start + rows] = np.inf
-        i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
-        if gaps[i, j] <= COINCIDENT_TOL * scale:
-            a, b = sorted((start + int(i), int(j)))
-            raise InputError(
-                f"{name}: points {a} and {b} coincide at ({z[a].real:.6g}, {z[a].imag:.6g}); "
-                "move or delete one of them"
-            )
-
-
-def _row_chunks(m: int, width: int):
-    step = _chunk_rows(width)
-    for start in range(0, m, step):
-        yield slice(start, min(start + step, m))

@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import InputError
 from .geometry import (
-    _segments_intersect,
+    segments_intersect,
     boundary_distance,
     find_self_intersection,
     polygon_scale,
@@ -280,7 +280,7 @@ def _can_join(polygon, end, alive, before, a, i, c, eps) -> bool:
     starts = np.flatnonzero(others)
     if starts.size == 0:
         return True
-    return not _segments_intersect(polygon[a], polygon[c], polygon[starts], end[starts], eps).any()
+    return not segments_intersect(polygon[a], polygon[c], polygon[starts], end[starts], eps).any()
 
 
 def resample(polygon: np.ndarray, spacing: float) -> np.ndarray:

@@ -26,17 +26,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green_coordinates import CHUNK_ENTRIES, _coordinates_chunk, _derivative_chunk
+from ._shared import CHUNK_ENTRIES, QR_ENTRIES, add_gram, exact_on, gram_solve, least_squares, positive_number
+from .cauchy_green_coordinates import coordinates_chunk, derivative_chunk
 from .geometry import Cage, as_points, check_distinct, check_inside, make_cage
 from .sampling import boundary_samples, samples_count
-from .szego import QR_ENTRIES, _add_gram, exact_on, gram_solve, least_squares
 from .errors import InputError
 
 DEFAULT_SMOOTHNESS = 3e-5
 DEFAULT_SAMPLES_PER_EDGE = 4
 
 
-def _derivative_indices(derivative_targets, p: int) -> np.ndarray:
+def derivative_indices(derivative_targets, p: int) -> np.ndarray:
     if derivative_targets is None:
         return np.zeros(0, dtype=np.int64)
     index = np.asarray(derivative_targets)
@@ -70,22 +70,11 @@ def fixed_rotations(fixed_angles):
     return fixed, np.exp(1j * angles[fixed])
 
 
-def _positive_number(value, name: str, allow_zero: bool = False) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(number) or number < 0 or (number == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise InputError(f"{name} must be a finite number {bound}, got {value!r}")
-    return number
-
-
-def _smoothness_rows(cage, samples_per_edge: int, edges=slice(None)) -> np.ndarray:
+def smoothness_rows(cage, samples_per_edge: int, edges=slice(None)) -> np.ndarray:
     """``W^1/2 D``: second-derivative coordinates at boundary quadrature nodes (on their
     edges by construction)."""
     samples = boundary_samples(cage, samples_per_edge, edges)
-    D, _ = _derivative_chunk(cage, samples.points, order=2, edge=samples.edge)
+    D, _ = derivative_chunk(cage, samples.points, order=2, edge=samples.edge)
     return np.sqrt(samples.weights)[:, None] * D
 
 
@@ -95,7 +84,7 @@ def _smoothness_gram(cage: Cage, samples_per_edge: int) -> np.ndarray:
     G = np.zeros((n, n), dtype=np.complex128, order="F")
     step = max(1, CHUNK_ENTRIES // (samples_per_edge * n))
     for start in range(0, n, step):
-        _add_gram(G, _smoothness_rows(cage, samples_per_edge, slice(start, start + step)))
+        add_gram(G, smoothness_rows(cage, samples_per_edge, slice(start, start + step)))
     return G
 
 
@@ -145,11 +134,11 @@ def p2p_correction(
     controls = as_points(control_points, "control_points")
     check_distinct(controls, cage.scale, "control_points")
     check_inside(cage, controls, "control_points")
-    smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
-    derivative_weight = _positive_number(derivative_weight, "derivative_weight")
+    smoothness = positive_number(smoothness, "smoothness", allow_zero=True)
+    derivative_weight = positive_number(derivative_weight, "derivative_weight")
     samples_per_edge = samples_count(samples_per_edge)
     p = controls.size
-    index = _derivative_indices(derivative_targets, p)
+    index = derivative_indices(derivative_targets, p)
     n = cage.n
     if p <= 1 and index.size == 0:
         N = np.ones((n, p), dtype=np.complex128)
@@ -158,8 +147,8 @@ def p2p_correction(
     # The coordinates only see differences: centred, a cage far from the origin loses no digits.
     centre = cage.centre
     cage, controls = cage.centred(), controls - centre
-    position_rows, _ = _coordinates_chunk(cage, controls)
-    derivative_rows, _ = _derivative_chunk(cage, controls[index], order=1)
+    position_rows, _ = coordinates_chunk(cage, controls)
+    derivative_rows, _ = derivative_chunk(cage, controls[index], order=1)
     q = index.size
     streamed = n * samples_per_edge * n > QR_ENTRIES
     if exact:
@@ -172,7 +161,7 @@ def p2p_correction(
         if streamed:
             N = _pinned_gram(constraints, _smoothness_gram(cage, samples_per_edge))
         else:
-            N = _pinned_solution(constraints, _smoothness_rows(cage, samples_per_edge))
+            N = _pinned_solution(constraints, smoothness_rows(cage, samples_per_edge))
     else:
         if smoothness <= 0:
             raise InputError(
@@ -192,7 +181,7 @@ def p2p_correction(
             still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)
             N[:, :p] = exact_on(N[:, :p], moved, still)
         else:
-            A = np.vstack([position_rows, mu * derivative_rows, lam * _smoothness_rows(cage, samples_per_edge)])
+            A = np.vstack([position_rows, mu * derivative_rows, lam * smoothness_rows(cage, samples_per_edge)])
             rhs = np.zeros((A.shape[0], p + q), dtype=np.complex128)
             rhs[:p, :p] = np.eye(p)
             rhs[p:p + q, p:] = mu * np.eye(q)

@@ -39,10 +39,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import methods
-from .binding import EXACT_PINS, SMOOTHNESS, CallableDeformer, _check_memory, _no_params
-from .cauchy_green_coordinates import TWO_PI_I, _coordinates_chunk, _derivative_chunk, _edge_logs, _vertex_limits, map_chunks
+from ._shared import check_memory, map_chunks, no_params, positive_number
+from .binding import EXACT_PINS, SMOOTHNESS, CallableDeformer
+from .cauchy_green_coordinates import TWO_PI_I, coordinates_chunk, derivative_chunk, edge_logs, vertex_limits
 from .geometry import BOUNDARY_TOL, boundary_projection, outside_error, winding_numbers
-from .p2p import DEFAULT_SMOOTHNESS, DEFAULT_SAMPLES_PER_EDGE, _derivative_indices, _positive_number, _smoothness_rows
+from .p2p import DEFAULT_SAMPLES_PER_EDGE, DEFAULT_SMOOTHNESS, derivative_indices, smoothness_rows
 from .errors import InputError
 
 DEFAULT_RIGIDITY = 0.05
@@ -81,7 +82,7 @@ def _values_and_derivatives(cage, z, C_out, D_out):
     is ``L_{j-1} - L_j``.  A point on a cage vertex, where the derivative is
     singular, gets the derivative a hair inside along the vertex's bisector.
     """
-    B, B_next, L, winding, rows, vertex = _edge_logs(cage, z)
+    B, B_next, L, winding, rows, vertex = edge_logs(cage, z)
     L *= (1.0 / (cage.edges * TWO_PI_I))[None, :]
     np.subtract(L[:, :-1], L[:, 1:], out=D_out[:, 1:])
     D_out[:, 0] = L[:, -1] - L[:, 0]
@@ -90,12 +91,12 @@ def _values_and_derivatives(cage, z, C_out, D_out):
     C[:, 1:] -= to_next[:, :-1]
     C[:, 0] -= to_next[:, -1]
     if rows.size:
-        C[rows, vertex] += _vertex_limits(cage, vertex) / TWO_PI_I
+        C[rows, vertex] += vertex_limits(cage, vertex) / TWO_PI_I
         previous = cage.vertices[vertex - 1] - cage.vertices[vertex]
         following = cage.vertices[(vertex + 1) % cage.n] - cage.vertices[vertex]
         theta = np.mod(np.angle(previous / following), 2 * np.pi)
         inward = following / np.abs(following) * np.exp(0.5j * theta)
-        D_out[rows] = _derivative_chunk(cage, z[rows] + 1e-6 * cage.scale * inward, 1)[0]
+        D_out[rows] = derivative_chunk(cage, z[rows] + 1e-6 * cage.scale * inward, 1)[0]
     C_out[...] = C
     return winding
 
@@ -127,7 +128,7 @@ def _mesh_matrices(cage, z, dtype, allow_outside):
 
 
 def _whole_number(value, name: str, least: int) -> int:
-    number = _positive_number(value, name)
+    number = positive_number(value, name)
     if number != int(number) or number < least:
         raise InputError(f"{name} must be a whole number >= {least}, got {value!r}")
     return int(number)
@@ -214,17 +215,17 @@ def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothnes
     n, p, q = cage.n, controls.size, index.size
     L = cage.length
     root = rigidity * np.sqrt(areas)
-    D, _ = _derivative_chunk(cage, samples, 1)
+    D, _ = derivative_chunk(cage, samples, 1)
     base = [root[:, None] * D]
     if smoothness > 0:
-        base.append(smoothness * L ** 1.5 * _smoothness_rows(cage, samples_per_edge))
+        base.append(smoothness * L ** 1.5 * smoothness_rows(cage, samples_per_edge))
     Q0, R0 = np.linalg.qr(np.vstack(base))
     W = Q0[:samples.size].conj().T * root[None, :]  # y = W R: the Phi rows' right-hand side
 
-    pins = _coordinates_chunk(cage, controls)[0]
+    pins = coordinates_chunk(cage, controls)[0]
     E = np.hstack([pins, pins.conj()])  # f(r_k) = C u + conj(C) w
     mu = derivative_weight * L
-    Dr = mu * _derivative_chunk(cage, controls[index], 1)[0] if q else np.zeros((0, n))
+    Dr = mu * derivative_chunk(cage, controls[index], 1)[0] if q else np.zeros((0, n))
     zeros = np.zeros((n, n))
     # f is unchanged by (u, w) + c (1, -1); this row picks mean(w) = 0 and costs no energy.
     gauge = np.concatenate([np.zeros(n), np.full(n, 1.0 / np.sqrt(n))])[None, :]
@@ -274,14 +275,14 @@ class RigidP2P:
                  samples=DEFAULT_SAMPLES, samples_per_edge=DEFAULT_SAMPLES_PER_EDGE, exact=False,
                  derivative_targets=None, derivative_weight=1.0, tolerance=DEFAULT_TOLERANCE,
                  max_iterations=DEFAULT_MAX_ITERATIONS, dtype=np.complex64, allow_outside=False):
-        self.rigidity = _positive_number(rigidity, "rigidity")
-        smoothness = _positive_number(smoothness, "smoothness", allow_zero=True)
-        derivative_weight = _positive_number(derivative_weight, "derivative_weight")
-        self.tolerance = _positive_number(tolerance, "tolerance")
+        self.rigidity = positive_number(rigidity, "rigidity")
+        smoothness = positive_number(smoothness, "smoothness", allow_zero=True)
+        derivative_weight = positive_number(derivative_weight, "derivative_weight")
+        self.tolerance = positive_number(tolerance, "tolerance")
         count = _whole_number(samples, "samples", 16)
         self.max_iterations = _whole_number(max_iterations, "max_iterations", 1)
         self.cage, self.controls, self.z = cage, controls, z
-        self.index = _derivative_indices(derivative_targets, controls.size)
+        self.index = derivative_indices(derivative_targets, controls.size)
         self.dtype = np.dtype(dtype)
         self.status = FrameStatus()
         self._mesh, self._checked = _mesh_matrices(cage, z, self.dtype, allow_outside)
@@ -483,8 +484,8 @@ class RigidDeformer(CallableDeformer):
 def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative,
                    params, **_):
     """The ``bind`` builder for ``"p2p_rigid"``."""
-    _no_params("p2p_rigid", params, PARAMS)
-    _check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
+    no_params("p2p_rigid", params, PARAMS)
+    check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
     engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, **params)
     q = engine.index.size
     return RigidDeformer(

@@ -3,7 +3,7 @@
 Gauss–Legendre nodes never fall on a vertex, which matters for the second
 derivative coordinates: they are singular there.  Every sample knows its
 edge and parameter, so the coordinates evaluate it on that edge by
-construction (``cauchy_green._edge_logs(..., edge)``), never by testing a
+construction (``cauchy_green.edge_logs(..., edge)``), never by testing a
 rounded point against the line.
 """
 

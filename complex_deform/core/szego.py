@@ -19,31 +19,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cauchy_green_coordinates import CHUNK_ENTRIES, _coordinates_chunk
+from ._shared import CHUNK_ENTRIES, QR_ENTRIES, add_gram, exact_on, gram_solve, least_squares
+from .cauchy_green_coordinates import coordinates_chunk
 from .geometry import Cage, make_cage
 from .sampling import boundary_samples, samples_count
 
 DEFAULT_SAMPLES_PER_EDGE = 8
 # Large cages: fewer nodes per edge, about this many samples in all (never fewer than 2 per edge).
 LARGE_CAGE_SAMPLES = 4096
-# Up to this many sample-matrix entries (16 MB complex) the QR route is used.
-QR_ENTRIES = 1 << 20
-
-
 def default_samples_per_edge(n: int) -> int:
     """8 Gauss nodes per edge, fewer on large cages (the fit needs about 2 per vertex, the cost grows with the count)."""
     return int(np.clip(LARGE_CAGE_SAMPLES // max(n, 1), 2, DEFAULT_SAMPLES_PER_EDGE))
-
-
-def least_squares(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A^+ B`` for a tall, full-column-rank ``A`` by Householder QR.
-
-    The triangular factor of ``[A | B]`` holds ``R`` and ``Q* B`` side by
-    side, so ``Q`` is never formed (that costs more than the factorisation).
-    """
-    n = A.shape[1]
-    R = np.linalg.qr(np.hstack([A, B.astype(A.dtype, copy=False)]), mode="r")
-    return np.linalg.solve(R[:n, :n], R[:n, n:])
 
 
 def work_bytes(n: int, samples_per_edge=None) -> int:
@@ -63,7 +49,7 @@ def _edge_blocks(cage: Cage, k: int):
 
 def _weighted_rows(cage: Cage, k: int, edges=slice(None)):
     samples = boundary_samples(cage, k, edges)
-    C, _ = _coordinates_chunk(cage, samples.points, samples.edge)
+    C, _ = coordinates_chunk(cage, samples.points, samples.edge)
     root_w = np.sqrt(samples.weights)
     return samples, root_w[:, None] * C, root_w
 
@@ -73,39 +59,13 @@ def _exact_qr(cage: Cage, k: int) -> np.ndarray:
     return least_squares(A, root_w[:, None] * samples.H)
 
 
-def _add_gram(G: np.ndarray, A: np.ndarray) -> None:
-    """``G += A* A`` (only the lower triangle is kept up to date when SciPy's ``zherk`` is there)."""
-    try:
-        from scipy.linalg.blas import zherk
-    except ImportError:
-        G += A.conj().T @ A
-        return
-    zherk(1.0, A, beta=1.0, c=G, trans=2, lower=1, overwrite_c=1)
-
-
-def gram_solve(G: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """``G^-1 rhs`` for a Hermitian positive definite ``G`` whose lower triangle is filled,
-    equilibrated first (columns of very different lengths: short edges)."""
-    G = np.tril(G) + np.tril(G, -1).conj().T
-    scale = 1.0 / np.sqrt(G.diagonal().real)
-    G *= scale[:, None]
-    G *= scale[None, :]
-    return scale[:, None] * np.linalg.solve(G, scale[:, None] * rhs)
-
-
-def exact_on(M: np.ndarray, V: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """``M`` corrected, by the least change, so that ``M V = W`` (exact properties of the true ``M``)."""
-    M += (W - M @ V) @ np.linalg.solve(V.conj().T @ V, V.conj().T)
-    return M
-
-
 def _streamed(cage: Cage, k: int) -> np.ndarray:
     n = cage.n
     G = np.zeros((n, n), dtype=np.complex128, order="F")
     CWH = np.zeros((n, n), dtype=np.complex128)  # rows: coordinates, columns: vertices of H
     for edges in _edge_blocks(cage, k):
         samples, A, root_w = _weighted_rows(cage, k, edges)
-        _add_gram(G, A)
+        add_gram(G, A)
         # H's two entries a row: (1 - t) on the edge's start, t on its end.
         per_edge = A.conj().reshape(-1, k, n) * root_w.reshape(-1, k, 1)
         t = samples.t.reshape(-1, k, 1)
