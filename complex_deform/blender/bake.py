@@ -30,7 +30,7 @@ from .. import pointcache
 from . import compat, evaluate, guards, rest, scene_io
 from .compat import PATH_OPTIONS
 from .outputs import frames_of, writable_target
-from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
+from .messages import Fault, run_reported
 
 CACHE_MODIFIER = "Complex Deform Cache"
 KEY_PREFIX = "Complex Deform "
@@ -152,14 +152,7 @@ class COMPLEX_DEFORM_OT_bake(bpy.types.Operator):
         for name in ("frame_start", "frame_end"):
             if not self.properties.is_property_set(name):
                 setattr(self, name, getattr(scene, name))
-        try:
-            return self._bake(context)
-        except (*ARTIST_ERRORS, OSError) as problem:
-            self.report({"ERROR"}, f"Cannot bake: {artist_message(problem)}")
-            return {"CANCELLED"}
-        except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
-            self.report({"ERROR"}, f"Cannot bake: {internal_error(problem)}")
-            return {"CANCELLED"}
+        return run_reported(self, "bake", lambda: self._bake(context), expected=(OSError,))
 
     def _bake(self, context):
         obj = context.active_object

@@ -33,7 +33,7 @@ from ..core import image_grid
 from . import guards, rest, scene_io
 from .compat import PATH_OPTIONS
 from .outputs import frames_of, writable_target
-from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
+from .messages import Fault, run_reported
 
 CAMERA_NAME = "Complex Deform Export Camera"
 MARGIN_PIXELS = 2  # fitted camera: empty pixels kept around the shape, so antialiased edges are not cut
@@ -276,14 +276,8 @@ class COMPLEX_DEFORM_OT_export_image(bpy.types.Operator):
         for name in ("frame_start", "frame_end"):
             if not self.properties.is_property_set(name):
                 setattr(self, name, getattr(scene, name))
-        try:
-            return self._export(context)
-        except (*ARTIST_ERRORS, OSError, RuntimeError) as problem:  # RuntimeError: the render failed
-            self.report({"ERROR"}, f"Cannot export: {artist_message(problem)}")
-            return {"CANCELLED"}
-        except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
-            self.report({"ERROR"}, f"Cannot export: {internal_error(problem)}")
-            return {"CANCELLED"}
+        # RuntimeError: the render failed.
+        return run_reported(self, "export", lambda: self._export(context), expected=(OSError, RuntimeError))
 
     def _export(self, context):
         obj = context.active_object

@@ -26,6 +26,18 @@ def internal_error(problem: BaseException) -> str:
     return f"internal error ({text}); please report it (the console shows the details). Rebind may help"
 
 
+def run_reported(operator, doing: str, work, expected=()):
+    """An operator's ``work()``: an artist's problem (or one of the ``expected`` exceptions) is reported as
+    "Cannot {doing}: ..." and cancels, and so is a bug, as an internal error; never a traceback."""
+    try:
+        return work()
+    except (*ARTIST_ERRORS, *expected) as problem:
+        operator.report({"ERROR"}, f"Cannot {doing}: {artist_message(problem)}")
+    except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
+        operator.report({"ERROR"}, f"Cannot {doing}: {internal_error(problem)}")
+    return {"CANCELLED"}
+
+
 # The core names its inputs as a script would; an artist sees scene objects.
 _CORE_NAMES = (("points:", "mesh vertices:"), ("control_points:", "control empties:"),
                ("targets:", "cage or controls:"), ("cage:", "cage curve:"))

@@ -4,7 +4,7 @@ import bpy
 from bpy.props import BoolProperty
 
 from . import evaluate, guards, notices, rest, scene_io
-from .messages import ARTIST_ERRORS, artist_message, internal_error
+from .messages import run_reported
 
 
 def _active_mesh(context):
@@ -45,15 +45,12 @@ class _BindBase:
         wm = context.window_manager
         wm.progress_begin(0, 1)
         try:
-            data = evaluate.bind(obj, context.evaluated_depsgraph_get())
-        except ARTIST_ERRORS as problem:
-            self.report({"ERROR"}, f"Cannot bind: {artist_message(problem)}")
-            return {"CANCELLED"}
-        except Exception as problem:  # noqa: BLE001 - a bug: reported, not a traceback in the artist's face
-            self.report({"ERROR"}, f"Cannot bind: {internal_error(problem)}")
-            return {"CANCELLED"}
+            return run_reported(self, "bind", lambda: self._bound(context, obj))
         finally:
             wm.progress_end()
+
+    def _bound(self, context, obj):
+        data = evaluate.bind(obj, context.evaluated_depsgraph_get())
         # Handlers change mesh data during renders; Blender asks for a locked UI then.
         context.scene.render.use_lock_interface = True
         self.report({"INFO"}, f"Bound '{obj.name}': {data.n_vertices} vertices, "

@@ -53,6 +53,35 @@ def run_blender_script(source: str, *args, env=None, timeout=300) -> subprocess.
                           env=dict(os.environ, **(env or {})), timeout=timeout)
 
 
+PLAY_WITHOUT_EXTENSION = """
+    import json, sys
+    import bpy
+    bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
+    out = {"extension": hasattr(bpy.types.Object, "complex_deform")}
+    plane = bpy.data.objects[sys.argv[2]]
+    for frame in json.loads(sys.argv[3]):
+        bpy.context.scene.frame_set(frame)
+        mesh = plane.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
+        out[frame] = [v.co[:] for v in mesh.vertices]
+    print("RESULT" + json.dumps(out))
+"""
+
+
+def play_without_extension(blend: Path, frames, tmp_path: Path, plane: str = "Plane"):
+    """``plane``'s evaluated positions at ``frames`` in a fresh Blender whose user folder has no extension
+    at all (what a farm or another artist without it sees); returns (extension present, {frame: array})."""
+    import json
+
+    import numpy as np
+
+    result = run_blender_script(PLAY_WITHOUT_EXTENSION, blend, plane, json.dumps(list(frames)),
+                                env={"BLENDER_USER_RESOURCES": str(tmp_path / "no_extension")})
+    assert result.returncode == 0, result.stderr[-2000:]
+    out = json.loads(next(l for l in result.stdout.splitlines() if l.startswith("RESULT"))[len("RESULT"):])
+    present = out.pop("extension")
+    return present, {int(frame): np.array(positions) for frame, positions in out.items()}
+
+
 def build_zip(out: Path) -> Path:
     result = subprocess.run(
         [sys.executable, str(ROOT / "tools" / "build_extension.py"), "--out", str(out)],

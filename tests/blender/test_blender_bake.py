@@ -7,7 +7,6 @@ in a Blender without the extension, and Blender's own Mesh Cache modifier or
 shape keys must show the same vertices.
 """
 
-import json
 import os
 import tempfile
 
@@ -17,7 +16,7 @@ import pytest
 from mathutils import Vector
 
 import blender_scene as bs
-from conftest import run_blender_script
+from conftest import play_without_extension
 from complex_deform import pointcache
 
 FRAMES = (1, 2, 3, 4)
@@ -83,23 +82,10 @@ def test_pc2_bake_plays_back_without_the_extension(scene, tmp_path):
 
     bpy.ops.wm.save_mainfile()
     # A fresh Blender whose user folder has no extension at all.
-    result = run_blender_script("""
-        import json, sys
-        import bpy
-        bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
-        out = {"extension": hasattr(bpy.types.Object, "complex_deform")}
-        plane = bpy.data.objects["Plane"]
-        for frame in (4, 2, 3, 1):
-            bpy.context.scene.frame_set(frame)
-            mesh = plane.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
-            out[frame] = [v.co[:] for v in mesh.vertices]
-        print("RESULT" + json.dumps(out))
-    """, blend, env={"BLENDER_USER_RESOURCES": tempfile.mkdtemp(dir=tmp_path)})
-    assert result.returncode == 0, result.stderr[-2000:]
-    out = json.loads(next(l for l in result.stdout.splitlines() if l.startswith("RESULT"))[len("RESULT"):])
-    assert out.pop("extension") is False
+    present, out = play_without_extension(blend, (4, 2, 3, 1), tmp_path)
+    assert present is False
     for frame in FRAMES:
-        assert np.abs(np.array(out[str(frame)]) - shown[frame]).max() < 1e-6, frame
+        assert np.abs(out[frame] - shown[frame]).max() < 1e-6, frame
 
     _unbind(plane)  # and here, with the extension's deformation gone
     _assert_plays(scene, plane, shown)

@@ -9,7 +9,6 @@ playback to a tolerance tied to the solver's.
 """
 
 import json
-import tempfile
 import textwrap
 
 import bpy
@@ -18,7 +17,7 @@ import pytest
 from mathutils import Vector
 
 import blender_scene as bs
-from conftest import run_blender_script
+from conftest import play_without_extension, run_blender_script
 from test_blender_export import CAMERA, _coverage, _grow, _projected_triangles, _rendered, _textured_plane
 from complex_deform import pointcache
 from complex_deform.core import p2p_rigid
@@ -104,24 +103,11 @@ def test_pc2_bake_plays_back_without_the_extension(scene, tmp_path):
         assert np.abs(shown_during_bake[frame] - expected).max() < TIGHT, frame
     assert pointcache.read(tmp_path / "shot_Plane.pc2").samples.shape == (len(FRAMES), len(plane.data.vertices), 3)
     bpy.ops.wm.save_mainfile()
-    result = run_blender_script("""
-        import json, sys
-        import bpy
-        bpy.ops.wm.open_mainfile(filepath=sys.argv[1])
-        out = {"extension": hasattr(bpy.types.Object, "complex_deform")}
-        plane = bpy.data.objects["Plane"]
-        for frame in (4, 2, 3, 1):
-            bpy.context.scene.frame_set(frame)
-            mesh = plane.evaluated_get(bpy.context.evaluated_depsgraph_get()).to_mesh()
-            out[frame] = [v.co[:] for v in mesh.vertices]
-        print("RESULT" + json.dumps(out))
-    """, blend, env={"BLENDER_USER_RESOURCES": tempfile.mkdtemp(dir=tmp_path)})
-    assert result.returncode == 0, result.stderr[-2000:]
-    out = json.loads(next(l for l in result.stdout.splitlines() if l.startswith("RESULT"))[len("RESULT"):])
-    assert out.pop("extension") is False
+    present, out = play_without_extension(blend, (4, 2, 3, 1), tmp_path)
+    assert present is False
     for frame in FRAMES:
-        assert np.abs(np.array(out[str(frame)]) - shown_during_bake[frame]).max() < 1e-6, frame
-    assert np.abs(np.array(out["4"]) - np.array(out["1"])).max() > 0.2
+        assert np.abs(out[frame] - shown_during_bake[frame]).max() < 1e-6, frame
+    assert np.abs(out[4] - out[1]).max() > 0.2
 
 
 def test_export_deformed_image_shows_the_rigid_pose(scene, tmp_path):
