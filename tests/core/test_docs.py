@@ -19,9 +19,12 @@ def test_example_runs(path, code):
     namespace = {}
     exec(compile(code, str(path), "exec"), namespace)
     moved = [v for k, v in namespace.items() if k in ("moved", "bent", "dragged")]
-    assert moved and all(np.isfinite(v).all() for v in moved)
+    kept = namespace.get("kept")  # an example whose map leaves the points where they are
+    assert (moved or kept is not None) and all(np.isfinite(v).all() for v in moved)
     deformer, points = namespace.get("deformer"), namespace.get("points")
-    if deformer is not None and points is not None:
+    if kept is not None:
+        np.testing.assert_allclose(kept, as_points(points), atol=1e-6)
+    elif deformer is not None and points is not None:
         z = as_points(points)
         scale = np.ptp(z.real) + np.ptp(z.imag)
         # At its rest targets a bound deformer gives the points back (every method's identity) ...
