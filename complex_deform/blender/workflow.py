@@ -18,6 +18,7 @@ from mathutils import Vector
 from .. import core
 from ..core import outline
 from . import evaluate, guards, image_plane, pins, rest, runtime, scene_io
+from .export import source_image
 from .panels import MeshObjectPanel, sidebar_twin
 from .messages import Fault, artist_message
 
@@ -148,7 +149,6 @@ PLANE_KEY = "complex_deform_plane"  # on the mesh: how the image plane was made,
 
 def plane_mesh(obj, vertex_count: int):
     """A new mesh of ``obj``'s image plane at ``vertex_count``, in the same place, with its materials."""
-    from .export import source_image  # the image the material shows
 
     image = source_image(obj)
     if image is None:

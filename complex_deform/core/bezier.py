@@ -17,7 +17,11 @@ Vector in Blender) contributes only its start point.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+
+from .binding import Deformer
 
 
 def bernstein(t: np.ndarray) -> np.ndarray:
@@ -76,10 +80,6 @@ def compose(deformer, evaluation: np.ndarray, rest_outline: np.ndarray, rows_per
     a block of rows at a time.  ``rest_targets`` become the least-norm controls that evaluate to
     ``rest_outline`` (the deformer's rest cage).
     """
-    from dataclasses import replace
-
-    from .binding import Deformer
-
     matrix = deformer.matrix
     if type(deformer) is not Deformer or deformer.n_derivatives or matrix.shape[1] != evaluation.shape[0]:
         raise ValueError(f"bezier: cannot compose a {type(deformer).__name__} with {matrix.shape[1]} targets "
