@@ -91,17 +91,7 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
     On a bound object (rebind) the stored rest positions are reused, so the
     deformed shape never becomes the new rest.
     """
-    if obj is None or obj.type != "MESH":
-        kind = "nothing" if obj is None else f"'{obj.name}' ({obj.type.lower()})"
-        raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
-    if obj.mode == "EDIT":
-        raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
-    linked = guards.linked_problem(obj)
-    if linked:
-        raise Fault(linked)
-    shared = _shared_mesh_problem(obj)
-    if shared:
-        raise Fault(shared)
+    _check_bindable(obj)
     settings = obj.complex_deform
     spec = methods.by_blender_id(settings.method)
     cage = settings.cage
@@ -116,23 +106,48 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         raise Fault(f"{where}: the {spec.label} method is driven by empties; "
                     "add empties inside the cage to a collection and pick it in Controls")
 
-    mesh = obj.data
     frame_source = cage if cage is not None else obj
     frame = scene_io.rigid_frame(frame_source.evaluated_get(depsgraph).matrix_world)
     frame_inverse = np.linalg.inv(frame)
-    if rest.is_bound(settings):
-        old = rest.load(settings)
-        positions, keys = old.positions, old.keys
-        if positions.shape[0] != len(mesh.vertices):
-            raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with "
-                        f"{positions.shape[0]}: Unbind, then Bind")
-        source = _deformation_input(mesh, positions, keys)
-    else:
-        positions, keys = scene_io.mesh_positions(mesh), scene_io.shape_key_positions(mesh)
-        source = scene_io.deformation_input(mesh)
-    to_frame = frame_inverse @ scene_io.as_array(obj.matrix_world)
-    xyz = scene_io.transform(to_frame, source.astype(np.float64))
+    positions, keys, source = _rest_positions(obj, settings)
+    xyz = scene_io.transform(frame_inverse @ scene_io.as_array(obj.matrix_world), source.astype(np.float64))
+    cage_xy, controls, axes = _rest_inputs(cage, empties, depsgraph, frame_inverse)
+    data = rest.Rest(
+        bind_id="", positions=positions, xyz=xyz, frame=frame, cage=cage_xy, controls=controls,
+        axes=axes, control_names=[e.name for e in empties], keys=keys,
+    )
+    started = time.perf_counter()
+    deformer = build_deformer(data, settings_key(settings, empties))
+    data.seconds = time.perf_counter() - started
+    return data, deformer
 
+
+def _check_bindable(obj) -> None:
+    """A Fault unless ``obj`` is a mesh of this file, in Object Mode, with a mesh of its own."""
+    if obj is None or obj.type != "MESH":
+        kind = "nothing" if obj is None else f"'{obj.name}' ({obj.type.lower()})"
+        raise Fault(f"the active object is {kind}: select the mesh to deform (a plane) and make it active")
+    if obj.mode == "EDIT":
+        raise Fault(f"'{obj.name}' is in Edit Mode: switch to Object Mode, then bind")
+    problem = guards.linked_problem(obj) or _shared_mesh_problem(obj)
+    if problem:
+        raise Fault(problem)
+
+
+def _rest_positions(obj, settings):
+    """(positions, shape keys, what the deformation reads) at rest: a rebind keeps the stored ones."""
+    mesh = obj.data
+    if not rest.is_bound(settings):
+        return scene_io.mesh_positions(mesh), scene_io.shape_key_positions(mesh), scene_io.deformation_input(mesh)
+    old = rest.load(settings)
+    if old.positions.shape[0] != len(mesh.vertices):
+        raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with "
+                    f"{old.positions.shape[0]}: Unbind, then Bind")
+    return old.positions, old.keys, _deformation_input(mesh, old.positions, old.keys)
+
+
+def _rest_inputs(cage, empties, depsgraph, frame_inverse):
+    """The rest cage polyline, control positions and control X axes in the binding's plane."""
     cage_xy = np.zeros(0, complex)
     if cage is not None:
         _check_cage_scale(cage, depsgraph)
@@ -146,14 +161,7 @@ def capture(obj, depsgraph) -> tuple[rest.Rest, object]:
         axes = scene_io.plane_axes(frame_inverse, matrices)
         if np.any(np.abs(axes) < 1e-9):
             raise Fault("a control empty is scaled to zero along its X axis: give every empty a non-zero scale")
-    data = rest.Rest(
-        bind_id="", positions=positions, xyz=xyz, frame=frame, cage=cage_xy, controls=controls,
-        axes=axes, control_names=[e.name for e in empties], keys=keys,
-    )
-    started = time.perf_counter()
-    deformer = build_deformer(data, settings_key(settings, empties))
-    data.seconds = time.perf_counter() - started
-    return data, deformer
+    return cage_xy, controls, axes
 
 
 def _check_cage_scale(cage, depsgraph) -> None:

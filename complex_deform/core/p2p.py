@@ -149,44 +149,55 @@ def p2p_correction(
     cage, controls = cage.centred(), controls - centre
     position_rows, _ = coordinates_chunk(cage, controls)
     derivative_rows, _ = derivative_chunk(cage, controls[index], order=1)
-    q = index.size
     streamed = n * samples_per_edge * n > QR_ENTRIES
     if exact:
-        constraints = np.vstack([position_rows, derivative_rows])
-        if constraints.shape[0] > n:
-            raise InputError(
-                f"exact pins: {constraints.shape[0]} constraints but only {n} cage "
-                "vertices; use fewer controls, a finer cage or turn Exact Pins off"
-            )
-        if streamed:
-            N = _pinned_gram(constraints, _smoothness_gram(cage, samples_per_edge))
-        else:
-            N = _pinned_solution(constraints, smoothness_rows(cage, samples_per_edge))
+        N = _exact_correction(cage, position_rows, derivative_rows, samples_per_edge, streamed)
     else:
-        if smoothness <= 0:
-            raise InputError(
-                "smoothness must be > 0 for soft constraints; "
-                "use exact=True to interpolate the control points exactly"
-            )
-        length = cage.length
-        mu, lam = derivative_weight * length, smoothness * length ** 1.5
-        if streamed:
-            G = lam ** 2 * _smoothness_gram(cage, samples_per_edge)
-            G += np.tril(position_rows.conj().T @ position_rows)
-            G += np.tril(mu ** 2 * (derivative_rows.conj().T @ derivative_rows))
-            rhs = np.hstack([position_rows.conj().T, mu ** 2 * derivative_rows.conj().T])
-            N = gram_solve(G, rhs)
-            # Constants and the identity map cost no smoothness and meet every position target.
-            moved = np.stack([np.ones(p, complex), controls], axis=1)
-            still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)
-            N[:, :p] = exact_on(N[:, :p], moved, still)
-        else:
-            A = np.vstack([position_rows, mu * derivative_rows, lam * smoothness_rows(cage, samples_per_edge)])
-            rhs = np.zeros((A.shape[0], p + q), dtype=np.complex128)
-            rhs[:p, :p] = np.eye(p)
-            rhs[p:p + q, p:] = mu * np.eye(q)
-            N = least_squares(A, rhs)
+        N = _soft_correction(cage, controls, position_rows, derivative_rows, smoothness, derivative_weight,
+                             samples_per_edge, streamed)
     return N if internal_order else N[cage.order]
+
+
+def _exact_correction(cage: Cage, position_rows, derivative_rows, samples_per_edge: int, streamed: bool):
+    """Exact pins: the smoothest map that meets every position and derivative target."""
+    constraints = np.vstack([position_rows, derivative_rows])
+    if constraints.shape[0] > cage.n:
+        raise InputError(
+            f"exact pins: {constraints.shape[0]} constraints but only {cage.n} cage "
+            "vertices; use fewer controls, a finer cage or turn Exact Pins off"
+        )
+    if streamed:
+        return _pinned_gram(constraints, _smoothness_gram(cage, samples_per_edge))
+    return _pinned_solution(constraints, smoothness_rows(cage, samples_per_edge))
+
+
+def _soft_correction(cage: Cage, controls, position_rows, derivative_rows, smoothness: float,
+                     derivative_weight: float, samples_per_edge: int, streamed: bool):
+    """Soft pins: the least squares of the position, derivative and (scale-free) smoothness terms."""
+    if smoothness <= 0:
+        raise InputError(
+            "smoothness must be > 0 for soft constraints; "
+            "use exact=True to interpolate the control points exactly"
+        )
+    p, q, n = position_rows.shape[0], derivative_rows.shape[0], cage.n
+    length = cage.length
+    mu, lam = derivative_weight * length, smoothness * length ** 1.5
+    if streamed:
+        G = lam ** 2 * _smoothness_gram(cage, samples_per_edge)
+        G += np.tril(position_rows.conj().T @ position_rows)
+        G += np.tril(mu ** 2 * (derivative_rows.conj().T @ derivative_rows))
+        rhs = np.hstack([position_rows.conj().T, mu ** 2 * derivative_rows.conj().T])
+        N = gram_solve(G, rhs)
+        # Constants and the identity map cost no smoothness and meet every position target.
+        moved = np.stack([np.ones(p, complex), controls], axis=1)
+        still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)
+        N[:, :p] = exact_on(N[:, :p], moved, still)
+        return N
+    A = np.vstack([position_rows, mu * derivative_rows, lam * smoothness_rows(cage, samples_per_edge)])
+    rhs = np.zeros((A.shape[0], p + q), dtype=np.complex128)
+    rhs[:p, :p] = np.eye(p)
+    rhs[p:p + q, p:] = mu * np.eye(q)
+    return least_squares(A, rhs)
 
 
 def _pinned_gram(E: np.ndarray, G: np.ndarray) -> np.ndarray:
