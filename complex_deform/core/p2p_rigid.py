@@ -55,6 +55,8 @@ PREDICT_ANGLE = 0.02
 ANDERSON_DEPTH = 5
 # The largest |Psi'| / |Phi'| a mesh vertex may reach (1 is a fold).
 MAX_DILATATION = 0.95
+# The fold certificate's row norms are inflated by this much against rounding (float32 rows).
+CERTIFY_SAFETY = 1.001
 FOLD_MESSAGE = "could not reach this pose without folding; kept the nearest fold-free shape"
 PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
           "derivative_weight", "tolerance", "max_iterations")
@@ -286,6 +288,8 @@ class RigidP2P:
         self.status = FrameStatus()
         self._mesh, self._checked = _mesh_matrices(cage, z, self.dtype, allow_outside)
         self._m = z.size
+        # |D_i d| <= |D_i| |d|: bounds the change of Phi', Psi' at every vertex without D (certify).
+        self._row_norms = CERTIFY_SAFETY * np.linalg.norm(self._mesh[1][self._checked], axis=1).astype(float)
         self.samples, self.areas = interior_samples(cage, count) if controls.size else (np.zeros(0, complex),) * 2
         self.ops = None
         if controls.size:
@@ -303,9 +307,12 @@ class RigidP2P:
         self._x = np.concatenate([self.cage.vertices, np.zeros(n)])
         self._phi_samples = np.ones(self.samples.size, complex)
         self._positions = self.z.astype(np.complex128)
-        self._phi = np.ones(self._m, complex)
-        self._psi = np.zeros(self._m, complex)
         self._targets = self.controls - self.controls.mean() if self.controls.size else self.controls
+        self._t = None  # the last frame's right-hand side, to skip a repeated frame
+        # Phi', Psi' at every mesh point for the state _reference (an x), exact; the fold
+        # check bounds the accepted state's distance from it instead of evaluating D each frame.
+        self._set_reference(self._x, np.ones(self._m, complex), np.zeros(self._m, complex))
+        self._shift = 0.0
 
     reset = _reset_state
 
@@ -362,13 +369,47 @@ class RigidP2P:
         x = ops.T @ z + ops.Xt @ t
         return x, ops.F @ z + phi_t, energies, converged
 
-    def _fold_step(self, phi, psi) -> float:
-        """The largest step in [0, 1] from the accepted state that keeps every checked vertex's
-        ``|Psi'| <= MAX_DILATATION |Phi'|`` (each vertex: a quadratic in the step)."""
-        k2 = MAX_DILATATION ** 2
+    def _derivatives_at(self, x):
+        """``Phi'`` and ``Psi'`` at every mesh point for the state ``x`` (two products by ``D``)."""
+        n = self.cage.n
+        D = self._mesh[1]
+        u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+        return (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
+
+    def _set_reference(self, x, phi, psi):
+        self._reference, self._phi, self._psi = x, phi, psi
         rows = self._checked
-        a0, b0 = self._phi[rows], self._psi[rows]
-        da, db = phi[rows] - a0, psi[rows] - b0
+        self._reference_moduli = np.abs(phi[rows]), np.abs(psi[rows])
+
+    def derivatives(self):
+        """``Phi'`` and ``Psi'`` at the mesh points for the accepted state (evaluated when asked)."""
+        if self._reference is not self._x:
+            self._set_reference(self._x, *self._derivatives_at(self._x))
+        return self._phi, self._psi
+
+    def _certified(self, x) -> bool:
+        """Whether ``x`` is fold-free at every checked vertex, proved without the products by ``D``.
+
+        From the reference state (``Phi'_0``, ``Psi'_0`` known exactly), Cauchy–Schwarz on each
+        row gives ``|Phi'| >= |Phi'_0| - |D_i| |du|`` and ``|Psi'| <= |Psi'_0| + |D_i| |dv|``;
+        ``D_i 1 = 0`` (``C 1 = 1``), so ``du``, ``dv`` are taken without their means, and a
+        translation costs nothing.  Sufficient, not necessary: a failure means "check densely".
+        """
+        n = self.cage.n
+        d = x - self._reference
+        du, dv = d[:n] - d[:n].mean(), d[n:] - d[n:].mean()
+        du, dv = float(np.sqrt(np.vdot(du, du).real)), float(np.sqrt(np.vdot(dv, dv).real))
+        phi0, psi0 = self._reference_moduli
+        r = self._row_norms
+        return bool(np.all(psi0 + r * dv <= MAX_DILATATION * (phi0 - r * du)))
+
+    @staticmethod
+    def _fold_step(a0, b0, phi, psi) -> float:
+        """The largest step in [0, 1] from the state with ``Phi' = a0``, ``Psi' = b0`` towards
+        ``phi``, ``psi`` that keeps every vertex's ``|Psi'| <= MAX_DILATATION |Phi'|`` (each
+        vertex: a quadratic in the step)."""
+        k2 = MAX_DILATATION ** 2
+        da, db = phi - a0, psi - b0
         gamma = k2 * np.abs(a0) ** 2 - np.abs(b0) ** 2
         beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
         alpha = k2 * np.abs(da) ** 2 - np.abs(db) ** 2
@@ -392,36 +433,45 @@ class RigidP2P:
         return float(max(0.0, 0.99 * first))
 
     def solve(self, targets, derivatives):
-        """Solve one frame; returns positions, ``Phi'`` and ``Psi'`` at the mesh points."""
+        """Solve one frame; returns the positions at the mesh points.
+
+        Per frame: the iterations (on the samples), the fold certificate (O(m), no
+        product by ``D``) and the positions (two products by ``C``).  Only when the
+        certificate fails are ``Phi'``, ``Psi'`` evaluated at every vertex and the
+        exact step taken; a frame whose inputs equal the last one's is not solved again.
+        """
         if self.controls.size == 0:
             self.status = FrameStatus()
-            return self._positions, self._phi, self._psi
+            return self._positions
         shift = targets.mean()
-        t = np.concatenate([targets - shift, derivatives])
+        t = np.concatenate([targets - shift, derivatives]).astype(complex)
+        if (self._t is not None and self.status.converged and not self.status.folded
+                and shift == self._shift and np.array_equal(t, self._t)):
+            return self._positions  # the same frame again (a redraw, a paused playback)
         # Solved relative to the targets' mean (the map is translation-equivariant), stored absolute.
-        x, phi_samples, energies, converged = self._iterate(t.astype(complex))
+        x, phi_samples, energies, converged = self._iterate(t)
         n = self.cage.n
         x[:n] += shift  # C 1 = 1
-        # Four matrix-vector products: BLAS runs them several times faster than
-        # the same work as one product by two columns.
+        step = 1.0
+        if not self._certified(x):
+            rows = self._checked
+            phi0, psi0 = self.derivatives()
+            phi, psi = self._derivatives_at(x)
+            step = self._fold_step(phi0[rows], psi0[rows], phi[rows], psi[rows])
+            if step < 1.0:
+                x = self._x + step * (x - self._x)
+                phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
+                phi, psi = phi0 + step * (phi - phi0), psi0 + step * (psi - psi0)
+            self._set_reference(x, phi, psi)
         u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
-        C, D = self._mesh
-        positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
-        phi, psi = (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
-        step = self._fold_step(phi, psi)
-        message = ""
-        if step < 1.0:
-            message = FOLD_MESSAGE
-            x = self._x + step * (x - self._x)
-            phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
-            positions = self._positions + step * (positions - self._positions)
-            phi = self._phi + step * (phi - self._phi)
-            psi = self._psi + step * (psi - self._psi)
+        C = self._mesh[0]
+        # Two matrix-vector products: BLAS runs them faster than one product by two columns.
+        self._positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
         self._x, self._phi_samples = x, phi_samples
         self._targets = self._targets + step * (t[:targets.size] - self._targets)
-        self._positions, self._phi, self._psi = positions, phi, psi
-        self.status = FrameStatus(len(energies), energies, converged, step, message)
-        return positions, phi, psi
+        self._t, self._shift = t, shift
+        self.status = FrameStatus(len(energies), energies, converged, step, FOLD_MESSAGE if step < 1.0 else "")
+        return self._positions
 
     def coefficients(self):
         """``(u, v)`` of the last frame, internal order: ``f = C u + conj(C v)``."""
@@ -468,15 +518,15 @@ class RigidDeformer(CallableDeformer):
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
         """Deformed points, or ``Phi'`` (the conformal part ``f_z``) when bound with ``derivative=True``."""
-        positions, phi, _ = self._solve(targets, derivatives)
-        return (phi if self.derivative else positions).astype(self.engine.dtype)
+        positions = self._solve(targets, derivatives)
+        return (self.engine.derivatives()[0] if self.derivative else positions).astype(self.engine.dtype)
 
     def singular_values(self, targets=None, derivatives=None) -> np.ndarray:
         """``(m, 2)``: the Jacobian's singular values per point, larger first; solves a frame
         for ``targets`` if given, else reports the last one."""
         if targets is not None:
             self._solve(targets, derivatives)
-        phi, psi = np.abs(self.engine._phi), np.abs(self.engine._psi)
+        phi, psi = (np.abs(d) for d in self.engine.derivatives())
         return np.stack([phi + psi, phi - psi], axis=1)
 
 

@@ -124,7 +124,7 @@ def test_no_fold_over_random_drags_and_the_status_says_when_it_held_back():
 
 
 def test_the_fold_check_is_what_keeps_the_sweep_fold_free(monkeypatch):
-    monkeypatch.setattr(p2p_rigid.RigidP2P, "_fold_step", lambda self, phi, psi: 1.0)
+    monkeypatch.setattr(p2p_rigid.RigidP2P, "_fold_step", staticmethod(lambda *states: 1.0))
     determinant, _ = _no_fold_sweep()
     assert determinant.min() < 0
 
