@@ -57,6 +57,10 @@ ANDERSON_DEPTH = 5
 MAX_DILATATION = 0.95
 # The fold certificate's row norms are inflated by this much against rounding (float32 rows).
 CERTIFY_SAFETY = 1.001
+# Above this fraction of unproved points a frame checks every point with one pass over C';
+# after this many partial checks the references are renewed by one.
+OPEN_FRACTION = 0.25
+MAX_REFERENCES = 8
 FOLD_MESSAGE = "could not reach this pose without folding; kept the nearest fold-free shape"
 PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
           "derivative_weight", "tolerance", "max_iterations")
@@ -369,39 +373,47 @@ class RigidP2P:
         x = ops.T @ z + ops.Xt @ t
         return x, ops.F @ z + phi_t, energies, converged
 
-    def _derivatives_at(self, x):
-        """``Phi'`` and ``Psi'`` at every mesh point for the state ``x`` (two products by ``D``)."""
+    def _derivatives_at(self, x, rows=None):
+        """``Phi'`` and ``Psi'`` for the state ``x`` at the mesh points ``rows`` (all if None)."""
         n = self.cage.n
-        D = self._mesh[1]
+        D = self._mesh[1] if rows is None else self._mesh[1][rows]
         u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
         return (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
 
     def _set_reference(self, x, phi, psi):
-        self._reference, self._phi, self._psi = x, phi, psi
+        """Every mesh point's ``Phi'``, ``Psi'`` is now known exactly at the state ``x``."""
+        self._phi, self._psi = phi, psi
+        self._references = [x]  # the states at which checked points were last evaluated
+        self._reference_of = np.zeros(np.count_nonzero(self._checked), np.intp)
         rows = self._checked
         self._reference_moduli = np.abs(phi[rows]), np.abs(psi[rows])
 
     def derivatives(self):
         """``Phi'`` and ``Psi'`` at the mesh points for the accepted state (evaluated when asked)."""
-        if self._reference is not self._x:
+        if len(self._references) > 1 or self._references[0] is not self._x:
             self._set_reference(self._x, *self._derivatives_at(self._x))
         return self._phi, self._psi
 
-    def _certified(self, x) -> bool:
-        """Whether ``x`` is fold-free at every checked vertex, proved without the products by ``D``.
+    def _certified(self, start, end):
+        """Which checked points are proved fold-free on the whole segment from ``start`` to
+        ``end`` without the products by ``D`` (a point not proved: check it exactly).
 
-        From the reference state (``Phi'_0``, ``Psi'_0`` known exactly), Cauchy–Schwarz on each
-        row gives ``|Phi'| >= |Phi'_0| - |D_i| |du|`` and ``|Psi'| <= |Psi'_0| + |D_i| |dv|``;
-        ``D_i 1 = 0`` (``C 1 = 1``), so ``du``, ``dv`` are taken without their means, and a
-        translation costs nothing.  Sufficient, not necessary: a failure means "check densely".
+        From its reference state (``Phi'_0``, ``Psi'_0`` known exactly), Cauchy–Schwarz on the
+        point's row gives ``|Phi'| >= |Phi'_0| - |D_i| |du|`` and ``|Psi'| <= |Psi'_0| + |D_i| |dv|``.
+        ``D_i 1 = 0`` (``C 1 = 1``), so ``du``, ``dv`` are taken without their means (a
+        translation costs nothing), and the distance to a segment is at most that to an end.
         """
         n = self.cage.n
-        d = x - self._reference
-        du, dv = d[:n] - d[:n].mean(), d[n:] - d[n:].mean()
-        du, dv = float(np.sqrt(np.vdot(du, du).real)), float(np.sqrt(np.vdot(dv, dv).real))
+        far = np.zeros((2, len(self._references)))
+        for j, reference in enumerate(self._references):
+            for x in (start, end):
+                d = x - reference
+                du, dv = d[:n] - d[:n].mean(), d[n:] - d[n:].mean()
+                far[:, j] = np.maximum(far[:, j], np.sqrt([np.vdot(du, du).real, np.vdot(dv, dv).real]))
+        du, dv = far[:, self._reference_of] if far.shape[1] > 1 else far[:, :1]
         phi0, psi0 = self._reference_moduli
         r = self._row_norms
-        return bool(np.all(psi0 + r * dv <= MAX_DILATATION * (phi0 - r * du)))
+        return psi0 + r * dv <= MAX_DILATATION * (phi0 - r * du)
 
     @staticmethod
     def _fold_step(a0, b0, phi, psi) -> float:
@@ -453,16 +465,30 @@ class RigidP2P:
         n = self.cage.n
         x[:n] += shift  # C 1 = 1
         step = 1.0
-        if not self._certified(x):
-            rows = self._checked
+        checked = np.flatnonzero(self._checked)
+        open_ = np.flatnonzero(~self._certified(self._x, x))
+        if open_.size > OPEN_FRACTION * checked.size or len(self._references) >= MAX_REFERENCES:
+            # Many points to check: one pass over D is cheaper than gathering their rows.
             phi0, psi0 = self.derivatives()
             phi, psi = self._derivatives_at(x)
-            step = self._fold_step(phi0[rows], psi0[rows], phi[rows], psi[rows])
-            if step < 1.0:
-                x = self._x + step * (x - self._x)
-                phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
-                phi, psi = phi0 + step * (phi - phi0), psi0 + step * (psi - psi0)
-            self._set_reference(x, phi, psi)
+            step = self._fold_step(phi0[checked], psi0[checked], phi[checked], psi[checked])
+            x = self._x + step * (x - self._x) if step < 1.0 else x
+            self._set_reference(x, phi0 + step * (phi - phi0), psi0 + step * (psi - psi0))
+        elif open_.size:
+            # The points not proved: exact values at both ends; the proved ones are safe
+            # on the whole segment, so the step is theirs alone.
+            rows = checked[open_]
+            a0, b0 = self._derivatives_at(self._x, rows)
+            a1, b1 = self._derivatives_at(x, rows)
+            step = self._fold_step(a0, b0, a1, b1)
+            x = self._x + step * (x - self._x) if step < 1.0 else x
+            a, b = a0 + step * (a1 - a0), b0 + step * (b1 - b0)
+            self._phi[rows], self._psi[rows] = a, b  # copies: _set_reference's arrays are our own
+            self._reference_moduli[0][open_], self._reference_moduli[1][open_] = np.abs(a), np.abs(b)
+            self._reference_of[open_] = len(self._references)
+            self._references.append(x)
+        if step < 1.0:
+            phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
         u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
         C = self._mesh[0]
         # Two matrix-vector products: BLAS runs them faster than one product by two columns.

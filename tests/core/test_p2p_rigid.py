@@ -236,3 +236,45 @@ def test_mesh_points_on_the_cage_get_finite_values_and_follow_the_map():
     cage = make_cage(pose.cage).vertices
     expected = cauchy_green(cage, on_boundary) @ u + np.conj(cauchy_green(cage, on_boundary) @ v)
     assert np.abs(moved[inner.size:] - expected).max() < 1e-9
+
+
+def test_the_fold_certificate_implies_the_dense_check_and_spares_it_on_small_steps(monkeypatch):
+    """The O(m) certificate (no product by C') may only pass points that the dense check finds
+    fold-free all along the segment; on a slow drag it must spare most of the dense work."""
+    pose = mermaid_fin()
+    z = pose.points(0.05)
+    deformer = bind("p2p_rigid", pose.cage, z, pose.controls, dtype=np.complex128)
+    engine = deformer.engine
+    vertices = make_cage(pose.cage).vertices
+    D = cauchy_green_derivative(vertices, z)  # the public coordinates, not the engine's matrix
+    n = vertices.size
+    rng = np.random.default_rng(3)
+    proved = unproved = 0
+    for _ in range(30):
+        deformer.deform(pose.controls + 0.06 * pose.size * (
+            rng.normal(size=pose.controls.size) + 1j * rng.normal(size=pose.controls.size)))
+        for scale in (1e-3, 1e-2, 0.1):  # candidate states at several distances
+            end = engine._x + scale * pose.size / np.sqrt(n) * (rng.normal(size=2 * n) + 1j * rng.normal(size=2 * n))
+            ok = engine._certified(engine._x, end)
+            proved, unproved = proved + ok.sum(), unproved + (~ok).sum()
+            for s in (0.0, 0.5, 1.0):
+                x = engine._x + s * (end - engine._x)
+                phi, psi = D[ok] @ x[:n], D[ok] @ np.conj(x[n:])
+                assert np.all(np.abs(psi) <= p2p_rigid.MAX_DILATATION * np.abs(phi) * (1 + 1e-9))
+    assert proved > 0.2 * (proved + unproved) and unproved > 0.01 * (proved + unproved)
+    # A slow drag of the fin: few points need the dense check, and no frame folds.
+    evaluated = []
+    original = p2p_rigid.RigidP2P._derivatives_at
+    monkeypatch.setattr(p2p_rigid.RigidP2P, "_derivatives_at",
+                        lambda self, x, rows=None: evaluated.append(z.size if rows is None else len(rows))
+                        or original(self, x, rows))
+    deformer.reset()
+    targets = pose.controls.copy()
+    for k in range(30):
+        targets[-1] = pose.controls[-1] + 0.002j * pose.size * k
+        deformer.deform(targets)
+        assert not deformer.status.folded
+    print(sum(evaluated) / (2 * 30 * z.size))
+    assert sum(evaluated) < 0.25 * (2 * 30 * z.size)  # the dense check would be 2 per frame
+    phi = D @ engine._x[:n]
+    assert np.abs(engine.derivatives()[0] - phi).max() < 1e-6 * np.abs(phi).max()  # on demand, exact
