@@ -141,27 +141,36 @@ def quality_table() -> None:
                   f"{s.min():>6.2f}-{s.max():<7.2f} {pins:>9.2%} {seconds * 1e3:>6.1f} ms")
 
 
-def playback(deformer, controls, frames, seed=0):
-    """Median seconds per frame of a smooth animation: each control circles 8 % of the radius."""
+def playback(deformer, controls, frames, amplitude=0.08, seed=0):
+    """Median seconds per frame of a smooth animation: each control circles ``amplitude`` of the radius."""
     rng = np.random.default_rng(seed)
     phase = rng.uniform(0, 2 * np.pi, controls.size)
-    times, iterations = [], []
+    times, iterations, folded = [], [], 0
     for f in range(frames):
-        targets = controls + 0.08 * (np.exp(1j * (phase + 0.05 * f)) - np.exp(1j * phase))
+        targets = controls + amplitude * (np.exp(1j * (phase + 0.05 * f)) - np.exp(1j * phase))
         start = time.perf_counter()
         deformer.deform(targets)
         times.append(time.perf_counter() - start)
         status = getattr(deformer, "status", None)
         if status is not None:
             iterations.append(status.iterations)
-    return statistics.median(times), min(times), iterations
+            folded += status.folded
+    return statistics.median(times), min(times), iterations, folded
 
 
-def speed_table(quick: bool) -> None:
+def dense_check(deformer):
+    """The same deformer with the fold certificate off: every frame checks every vertex with
+    the products by C' (the frame before the certificate), for a baseline in the same run."""
+    engine = deformer.engine
+    engine._certified = lambda start, end: np.zeros(np.count_nonzero(engine._checked), bool)
+    return deformer
+
+
+def speed_table(quick: bool, amplitude: float) -> None:
     repeat = 3 if quick else 5
     frames = 60 if quick else 200
     print("(medians; 'best' is the fastest frame, closer to an idle machine's figure)")
-    print(f"{'size':<28} {'what':<18} {'rigid':>9} {'p2p':>9} {'ratio':>7} {'target':>9}")
+    print(f"{'size':<28} {'what':<28} {'rigid':>9} {'p2p':>9} {'ratio':>7} {'target':>9}")
     for n, m, p, target in ((272, 12000, 26, 5e-3), (24, 4000, 6, 1.5e-3)):
         cage = lady_cage(n)
         z = points_inside(cage, m)
@@ -169,26 +178,33 @@ def speed_table(quick: bool) -> None:
         label = f"{m} x {n}, p={p}"
         p2p_bind = median_seconds(lambda: bind("p2p", cage, z, controls), repeat)
         rigid_bind = median_seconds(lambda: bind("p2p_rigid", cage, z, controls), repeat)
-        print(f"{label:<28} {'bind':<18} {rigid_bind * 1e3:>6.1f} ms {p2p_bind * 1e3:>6.1f} ms "
+        print(f"{label:<28} {'bind':<28} {rigid_bind * 1e3:>6.1f} ms {p2p_bind * 1e3:>6.1f} ms "
               f"{rigid_bind / p2p_bind:>6.2f}x {'<= 2x':>9}")
-        rigid = bind("p2p_rigid", cage, z, controls)
         p2p = bind("p2p", cage, z, controls)
-        rigid_frame, rigid_best, iterations = playback(rigid, controls, frames)
-        p2p_frame, p2p_best, _ = playback(p2p, controls, frames)
-        print(f"{label:<28} {'frame (playback)':<18} {rigid_frame * 1e3:>6.2f} ms {p2p_frame * 1e3:>6.3f} ms "
-              f"{rigid_frame / p2p_frame:>6.0f}x {target * 1e3:>6.1f} ms")
-        print(f"{label:<28} {'frame (best)':<18} {rigid_best * 1e3:>6.2f} ms {p2p_best * 1e3:>6.3f} ms "
-              f"{rigid_best / p2p_best:>6.0f}x {target * 1e3:>6.1f} ms")
-        print(f"{'':<28} iterations per frame: median {statistics.median(iterations):.0f}, "
-              f"max {max(iterations)}; last frame converged: {rigid.status.converged}; "
-              f"{rigid.engine.samples.size} samples")
+        p2p_frame, p2p_best, _, _ = playback(p2p, controls, frames, amplitude)
+        # Default Smoothness folds this playback at 12000 x 272 (the back-off then holds the
+        # shape still, the fold check runs densely): also timed with a smoother setting.
+        for smoothness in (None, 1e-3):
+            params = {} if smoothness is None else {"smoothness": smoothness}
+            for what, make in (("frame", lambda: bind("p2p_rigid", cage, z, controls, **params)),
+                               ("frame, dense fold check", lambda: dense_check(
+                                   bind("p2p_rigid", cage, z, controls, **params)))):
+                rigid = make()
+                rigid_frame, rigid_best, iterations, folded = playback(rigid, controls, frames, amplitude)
+                name = what + ("" if smoothness is None else f", smooth {smoothness:g}")
+                print(f"{label:<28} {name:<28} {rigid_frame * 1e3:>6.2f} ms {p2p_frame * 1e3:>6.3f} ms "
+                      f"{rigid_frame / p2p_frame:>6.0f}x {target * 1e3:>6.1f} ms   best {rigid_best * 1e3:.2f} ms, "
+                      f"iterations median {statistics.median(iterations):.0f} max {max(iterations)}, "
+                      f"backed off {folded}/{frames}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats and frames")
-    quick = parser.parse_args().quick
-    speed_table(quick)
+    parser.add_argument("--amplitude", type=float, default=0.08,
+                        help="each control circles this fraction of the radius (at 0.08 most frames of this playback back off from a fold)")
+    args = parser.parse_args()
+    speed_table(args.quick, args.amplitude)
     print()
     quality_table()
 
