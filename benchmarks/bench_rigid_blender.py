@@ -48,7 +48,13 @@ def make_controls(count):
     return collection, spots, empties
 
 
-def bench_method(ext, method, subdivisions, n_cage, n_controls, frames, amplitude):
+def dense_check(engine):
+    """Turn the fold certificate off: every frame checks every vertex with the products by C'
+    (the frame before the certificate), a baseline in the same run."""
+    engine._certified = lambda start, end: np.zeros(np.count_nonzero(engine._checked), bool)
+
+
+def bench_method(ext, method, subdivisions, n_cage, n_controls, frames, amplitude, dense=False):
     bpy.ops.wm.read_homefile(use_empty=True)
     plane = make_plane(subdivisions)
     cage = make_curve_cage(cage_outline(n_cage))
@@ -70,7 +76,10 @@ def bench_method(ext, method, subdivisions, n_cage, n_controls, frames, amplitud
         started = time.perf_counter()
         bpy.context.view_layer.update()
         times.append(time.perf_counter() - started)
-        status = getattr(next(reversed(item.deformers.values())), "status", None)
+        deformer = next(reversed(item.deformers.values()))
+        if dense and frame == 1:
+            dense_check(deformer.engine)
+        status = getattr(deformer, "status", None)
         if status is not None:
             iterations.append(status.iterations)
             converged.append(status.converged)
@@ -112,11 +121,13 @@ def main():
                         help="each empty circles this fraction of the outline's radius (0.08: as bench_p2p_rigid)")
     args = parser.parse_args()
     ext = blender_env.install_extension()
-    print(f"{'size':<24}{'method':<14}{'bind s':>8}{'frame ms':>10}{'/ P2P':>8}{'target':>9}  iterations")
+    print(f"{'size':<24}{'method':<17}{'bind s':>8}{'frame ms':>10}{'/ P2P':>8}{'target':>9}  iterations")
     for subdivisions, n_cage, n_controls, target_ms in SIZES:
         rows = {}
         for method in ("P2P", "P2P_RIGID"):
             rows[method] = bench_method(ext, method, subdivisions, n_cage, n_controls, args.frames, args.amplitude)
+        rows["P2P_RIGID dense"] = bench_method(ext, "P2P_RIGID", subdivisions, n_cage, n_controls, args.frames,
+                                               args.amplitude, dense=True)
         m, md_bind, md_ms = bench_mesh_deform(subdivisions, n_cage, args.frames)
         label = f"{m} x {n_cage}, p={n_controls}"
         p2p_ms = rows["P2P"][2]
@@ -125,11 +136,11 @@ def main():
             if iterations:
                 note = (f"median {statistics.median(iterations):.0f}, max {max(iterations)}; "
                         f"converged {sum(converged)}/{len(converged)}; backed off from a fold {folded}")
-            target = f"{target_ms:.1f} ms" if method == "P2P_RIGID" else ""
-            print(f"{label:<24}{method:<14}{bind_s:>8.3f}{frame_ms:>10.3f}{frame_ms / p2p_ms:>8.1f}{target:>9}  {note}")
-        print(f"{label:<24}{'Mesh Deform':<14}{md_bind:>8.3f}{md_ms:>10.3f}{md_ms / p2p_ms:>8.1f}")
+            target = f"{target_ms:.1f} ms" if method.startswith("P2P_RIGID") else ""
+            print(f"{label:<24}{method:<17}{bind_s:>8.3f}{frame_ms:>10.3f}{frame_ms / p2p_ms:>8.1f}{target:>9}  {note}")
+        print(f"{label:<24}{'Mesh Deform':<17}{md_bind:>8.3f}{md_ms:>10.3f}{md_ms / p2p_ms:>8.1f}")
     print(f"\nframe = move every empty (or Mesh Deform's cage) + depsgraph evaluation; medians over {args.frames} "
-          "frames of one playback")
+          "frames of one playback; 'P2P_RIGID dense': the fold check at every vertex each frame (before the certificate)")
 
 
 if __name__ == "__main__":
