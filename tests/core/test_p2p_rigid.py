@@ -278,3 +278,29 @@ def test_the_fold_certificate_implies_the_dense_check_and_spares_it_on_small_ste
     assert sum(evaluated) < 0.25 * (2 * 30 * z.size)  # the dense check would be 2 per frame
     phi = D @ engine._x[:n]
     assert np.abs(engine.derivatives()[0] - phi).max() < 1e-6 * np.abs(phi).max()  # on demand, exact
+
+
+@pytest.mark.parametrize("make", [figure_arm, mermaid_fin], ids=lambda make: make.__name__)
+def test_a_fixed_control_at_a_free_end_turns_its_part_by_45_degrees_without_folding(make):
+    """A Fixed empty at the end of a limb (hand, fin), the other pins where they were: the part
+    around it turns by the empty's angle, every vertex fold-free (finite-difference Jacobians)."""
+    pose = make()
+    z = pose.points(0.06)
+    end = pose.controls[-1]
+    part = z[np.abs(z - end) < 0.25]
+    h = 1e-5 * pose.size
+    stencil = np.concatenate([z + h, z - h, z + 1j * h, z - 1j * h])
+    angles = np.full(pose.controls.size, np.nan)
+    angles[-1] = 0.0
+    mask, _ = fixed_rotations(angles)
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([part, stencil]), pose.controls,
+                    dtype=np.complex128, derivative_targets=mask)
+    for angle in (0.2, 0.6, np.pi / 4):
+        deformer.reset()
+        moved = deformer.deform(pose.controls, np.exp([1j * angle]))
+        assert not deformer.status.folded, angle
+        f = moved[part.size:].reshape(4, z.size)
+        fx, fy = (f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)
+        assert (fx.real * fy.imag - fx.imag * fy.real).min() > 0, angle
+        # The part's best-fitting rotation (exact geometry, not the solver's Phi') is the angle.
+        assert abs(np.angle(p2p_rigid._rotation_change(part, moved[:part.size])) - angle) < 0.05 * angle
