@@ -444,6 +444,10 @@ class RigidP2P:
             return 1.0
         return float(max(0.0, 0.99 * first))
 
+    def _toward(self, x, step):
+        """The state ``step`` of the way from the accepted one to ``x`` (that one itself at 0)."""
+        return x if step == 1.0 else self._x if step == 0.0 else self._x + step * (x - self._x)
+
     def solve(self, targets, derivatives):
         """Solve one frame; returns the positions at the mesh points.
 
@@ -472,7 +476,7 @@ class RigidP2P:
             phi0, psi0 = self.derivatives()
             phi, psi = self._derivatives_at(x)
             step = self._fold_step(phi0[checked], psi0[checked], phi[checked], psi[checked])
-            x = self._x + step * (x - self._x) if step < 1.0 else x
+            x = self._toward(x, step)
             self._set_reference(x, phi0 + step * (phi - phi0), psi0 + step * (psi - psi0))
         elif open_.size:
             # The points not proved: exact values at both ends; the proved ones are safe
@@ -481,7 +485,7 @@ class RigidP2P:
             a0, b0 = self._derivatives_at(self._x, rows)
             a1, b1 = self._derivatives_at(x, rows)
             step = self._fold_step(a0, b0, a1, b1)
-            x = self._x + step * (x - self._x) if step < 1.0 else x
+            x = self._toward(x, step)
             a, b = a0 + step * (a1 - a0), b0 + step * (b1 - b0)
             self._phi[rows], self._psi[rows] = a, b  # copies: _set_reference's arrays are our own
             self._reference_moduli[0][open_], self._reference_moduli[1][open_] = np.abs(a), np.abs(b)
@@ -489,10 +493,12 @@ class RigidP2P:
             self._references.append(x)
         if step < 1.0:
             phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
-        u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
-        C = self._mesh[0]
-        # Two matrix-vector products: BLAS runs them faster than one product by two columns.
-        self._positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
+        if step > 0.0:  # (at 0 the shape is the last one: nothing to evaluate)
+            u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+            C = self._mesh[0]
+            # Two matrix-vector products: BLAS runs them faster than one product by two columns,
+            # or than the same work as real products on C viewed as floats (measured).
+            self._positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
         self._x, self._phi_samples = x, phi_samples
         self._targets = self._targets + step * (t[:targets.size] - self._targets)
         self._t, self._shift = t, shift
