@@ -56,6 +56,12 @@ PREDICT_ANGLE = 0.02
 ANDERSON_DEPTH = 5
 # The largest |Psi'| / |Phi'| a mesh vertex may reach (1 is a fold).
 MAX_DILATATION = 0.95
+# The fold certificate's row norms are inflated by this much against rounding (float32 rows).
+CERTIFY_SAFETY = 1.001
+# Above this fraction of unproved points a frame checks every point with one pass over C';
+# after this many partial checks the references are renewed by one.
+OPEN_FRACTION = 0.25
+MAX_REFERENCES = 8
 FOLD_MESSAGE = "could not reach this pose without folding; kept the nearest fold-free shape"
 PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
           "derivative_weight", "tolerance", "max_iterations")
@@ -287,6 +293,8 @@ class RigidP2P:
         self.status = FrameStatus()
         self._mesh, self._checked = _mesh_matrices(cage, z, self.dtype, allow_outside)
         self._m = z.size
+        # |D_i d| <= |D_i| |d|: bounds the change of Phi', Psi' at every vertex without D (certify).
+        self._row_norms = CERTIFY_SAFETY * np.linalg.norm(self._mesh[1][self._checked], axis=1).astype(float)
         self.samples, self.areas = interior_samples(cage, count) if controls.size else (np.zeros(0, complex),) * 2
         self.ops = None
         if controls.size:
@@ -304,9 +312,12 @@ class RigidP2P:
         self._x = np.concatenate([self.cage.vertices, np.zeros(n)])
         self._phi_samples = np.ones(self.samples.size, complex)
         self._positions = self.z.astype(np.complex128)
-        self._phi = np.ones(self._m, complex)
-        self._psi = np.zeros(self._m, complex)
         self._targets = self.controls - self.controls.mean() if self.controls.size else self.controls
+        self._t = None  # the last frame's right-hand side, to skip a repeated frame
+        # Phi', Psi' at every mesh point for the state _reference (an x), exact; the fold
+        # check bounds the accepted state's distance from it instead of evaluating D each frame.
+        self._set_reference(self._x, np.ones(self._m, complex), np.zeros(self._m, complex))
+        self._shift = 0.0
 
     reset = _reset_state
 
@@ -363,13 +374,55 @@ class RigidP2P:
         x = ops.T @ z + ops.Xt @ t
         return x, ops.F @ z + phi_t, energies, converged
 
-    def _fold_step(self, phi, psi) -> float:
-        """The largest step in [0, 1] from the accepted state that keeps every checked vertex's
-        ``|Psi'| <= MAX_DILATATION |Phi'|`` (each vertex: a quadratic in the step)."""
-        k2 = MAX_DILATATION ** 2
+    def _derivatives_at(self, x, rows=None):
+        """``Phi'`` and ``Psi'`` for the state ``x`` at the mesh points ``rows`` (all if None)."""
+        n = self.cage.n
+        D = self._mesh[1] if rows is None else self._mesh[1][rows]
+        u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+        return (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
+
+    def _set_reference(self, x, phi, psi):
+        """Every mesh point's ``Phi'``, ``Psi'`` is now known exactly at the state ``x``."""
+        self._phi, self._psi = phi, psi
+        self._references = [x]  # the states at which checked points were last evaluated
+        self._reference_of = np.zeros(np.count_nonzero(self._checked), np.intp)
         rows = self._checked
-        a0, b0 = self._phi[rows], self._psi[rows]
-        da, db = phi[rows] - a0, psi[rows] - b0
+        self._reference_moduli = np.abs(phi[rows]), np.abs(psi[rows])
+
+    def derivatives(self):
+        """``Phi'`` and ``Psi'`` at the mesh points for the accepted state (evaluated when asked)."""
+        if len(self._references) > 1 or self._references[0] is not self._x:
+            self._set_reference(self._x, *self._derivatives_at(self._x))
+        return self._phi, self._psi
+
+    def _certified(self, start, end):
+        """Which checked points are proved fold-free on the whole segment from ``start`` to
+        ``end`` without the products by ``D`` (a point not proved: check it exactly).
+
+        From its reference state (``Phi'_0``, ``Psi'_0`` known exactly), Cauchy–Schwarz on the
+        point's row gives ``|Phi'| >= |Phi'_0| - |D_i| |du|`` and ``|Psi'| <= |Psi'_0| + |D_i| |dv|``.
+        ``D_i 1 = 0`` (``C 1 = 1``), so ``du``, ``dv`` are taken without their means (a
+        translation costs nothing), and the distance to a segment is at most that to an end.
+        """
+        n = self.cage.n
+        far = np.zeros((2, len(self._references)))
+        for j, reference in enumerate(self._references):
+            for x in (start, end):
+                d = x - reference
+                du, dv = d[:n] - d[:n].mean(), d[n:] - d[n:].mean()
+                far[:, j] = np.maximum(far[:, j], np.sqrt([np.vdot(du, du).real, np.vdot(dv, dv).real]))
+        du, dv = far[:, self._reference_of] if far.shape[1] > 1 else far[:, :1]
+        phi0, psi0 = self._reference_moduli
+        r = self._row_norms
+        return psi0 + r * dv <= MAX_DILATATION * (phi0 - r * du)
+
+    @staticmethod
+    def _fold_step(a0, b0, phi, psi) -> float:
+        """The largest step in [0, 1] from the state with ``Phi' = a0``, ``Psi' = b0`` towards
+        ``phi``, ``psi`` that keeps every vertex's ``|Psi'| <= MAX_DILATATION |Phi'|`` (each
+        vertex: a quadratic in the step)."""
+        k2 = MAX_DILATATION ** 2
+        da, db = phi - a0, psi - b0
         gamma = k2 * np.abs(a0) ** 2 - np.abs(b0) ** 2
         beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
         alpha = k2 * np.abs(da) ** 2 - np.abs(db) ** 2
@@ -392,37 +445,66 @@ class RigidP2P:
             return 1.0
         return float(max(0.0, 0.99 * first))
 
+    def _toward(self, x, step):
+        """The state ``step`` of the way from the accepted one to ``x`` (that one itself at 0)."""
+        return x if step == 1.0 else self._x if step == 0.0 else self._x + step * (x - self._x)
+
     def solve(self, targets, derivatives):
-        """Solve one frame; returns positions, ``Phi'`` and ``Psi'`` at the mesh points."""
+        """Solve one frame; returns the positions at the mesh points.
+
+        Per frame: the iterations (on the samples), the fold certificate (O(m), no
+        product by ``D``) and the positions (two products by ``C``).  Only when the
+        certificate fails are ``Phi'``, ``Psi'`` evaluated at every vertex and the
+        exact step taken; a frame whose inputs equal the last one's is not solved again.
+        """
         if self.controls.size == 0:
             self.status = FrameStatus()
-            return self._positions, self._phi, self._psi
+            return self._positions
         shift = targets.mean()
-        t = np.concatenate([targets - shift, derivatives])
+        t = np.concatenate([targets - shift, derivatives]).astype(complex)
+        if (self._t is not None and self.status.converged and not self.status.folded
+                and shift == self._shift and np.array_equal(t, self._t)):
+            return self._positions  # the same frame again (a redraw, a paused playback)
         # Solved relative to the targets' mean (the map is translation-equivariant), stored absolute.
-        x, phi_samples, energies, converged = self._iterate(t.astype(complex))
+        x, phi_samples, energies, converged = self._iterate(t)
         n = self.cage.n
         x[:n] += shift  # C 1 = 1
-        # Four matrix-vector products: BLAS runs them several times faster than
-        # the same work as one product by two columns.
-        u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
-        C, D = self._mesh
-        positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
-        phi, psi = (D @ u).astype(np.complex128), (D @ v).astype(np.complex128)
-        step = self._fold_step(phi, psi)
-        message = ""
+        step = 1.0
+        checked = np.flatnonzero(self._checked)
+        open_ = np.flatnonzero(~self._certified(self._x, x))
+        if open_.size > OPEN_FRACTION * checked.size or len(self._references) >= MAX_REFERENCES:
+            # Many points to check: one pass over D is cheaper than gathering their rows.
+            phi0, psi0 = self.derivatives()
+            phi, psi = self._derivatives_at(x)
+            step = self._fold_step(phi0[checked], psi0[checked], phi[checked], psi[checked])
+            x = self._toward(x, step)
+            self._set_reference(x, phi0 + step * (phi - phi0), psi0 + step * (psi - psi0))
+        elif open_.size:
+            # The points not proved: exact values at both ends; the proved ones are safe
+            # on the whole segment, so the step is theirs alone.
+            rows = checked[open_]
+            a0, b0 = self._derivatives_at(self._x, rows)
+            a1, b1 = self._derivatives_at(x, rows)
+            step = self._fold_step(a0, b0, a1, b1)
+            x = self._toward(x, step)
+            a, b = a0 + step * (a1 - a0), b0 + step * (b1 - b0)
+            self._phi[rows], self._psi[rows] = a, b  # copies: _set_reference's arrays are our own
+            self._reference_moduli[0][open_], self._reference_moduli[1][open_] = np.abs(a), np.abs(b)
+            self._reference_of[open_] = len(self._references)
+            self._references.append(x)
         if step < 1.0:
-            message = FOLD_MESSAGE
-            x = self._x + step * (x - self._x)
             phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
-            positions = self._positions + step * (positions - self._positions)
-            phi = self._phi + step * (phi - self._phi)
-            psi = self._psi + step * (psi - self._psi)
+        if step > 0.0:  # (at 0 the shape is the last one: nothing to evaluate)
+            u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+            C = self._mesh[0]
+            # Two matrix-vector products: BLAS runs them faster than one product by two columns,
+            # or than the same work as real products on C viewed as floats (measured).
+            self._positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
         self._x, self._phi_samples = x, phi_samples
         self._targets = self._targets + step * (t[:targets.size] - self._targets)
-        self._positions, self._phi, self._psi = positions, phi, psi
-        self.status = FrameStatus(len(energies), energies, converged, step, message)
-        return positions, phi, psi
+        self._t, self._shift = t, shift
+        self.status = FrameStatus(len(energies), energies, converged, step, FOLD_MESSAGE if step < 1.0 else "")
+        return self._positions
 
     def coefficients(self):
         """``(u, v)`` of the last frame, internal order: ``f = C u + conj(C v)``."""
@@ -469,15 +551,15 @@ class RigidDeformer(CallableDeformer):
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
         """Deformed points, or ``Phi'`` (the conformal part ``f_z``) when bound with ``derivative=True``."""
-        positions, phi, _ = self._solve(targets, derivatives)
-        return (phi if self.derivative else positions).astype(self.engine.dtype)
+        positions = self._solve(targets, derivatives)
+        return (self.engine.derivatives()[0] if self.derivative else positions).astype(self.engine.dtype)
 
     def singular_values(self, targets=None, derivatives=None) -> np.ndarray:
         """``(m, 2)``: the Jacobian's singular values per point, larger first; solves a frame
         for ``targets`` if given, else reports the last one."""
         if targets is not None:
             self._solve(targets, derivatives)
-        phi, psi = np.abs(self.engine._phi), np.abs(self.engine._psi)
+        phi, psi = (np.abs(d) for d in self.engine.derivatives())
         return np.stack([phi + psi, phi - psi], axis=1)
 
 

@@ -124,7 +124,7 @@ def test_no_fold_over_random_drags_and_the_status_says_when_it_held_back():
 
 
 def test_the_fold_check_is_what_keeps_the_sweep_fold_free(monkeypatch):
-    monkeypatch.setattr(p2p_rigid.RigidP2P, "_fold_step", lambda self, phi, psi: 1.0)
+    monkeypatch.setattr(p2p_rigid.RigidP2P, "_fold_step", staticmethod(lambda *states: 1.0))
     determinant, _ = _no_fold_sweep()
     assert determinant.min() < 0
 
@@ -236,3 +236,71 @@ def test_mesh_points_on_the_cage_get_finite_values_and_follow_the_map():
     cage = make_cage(pose.cage).vertices
     expected = cauchy_green(cage, on_boundary) @ u + np.conj(cauchy_green(cage, on_boundary) @ v)
     assert np.abs(moved[inner.size:] - expected).max() < 1e-9
+
+
+def test_the_fold_certificate_implies_the_dense_check_and_spares_it_on_small_steps(monkeypatch):
+    """The O(m) certificate (no product by C') may only pass points that the dense check finds
+    fold-free all along the segment; on a slow drag it must spare most of the dense work."""
+    pose = mermaid_fin()
+    z = pose.points(0.05)
+    deformer = bind("p2p_rigid", pose.cage, z, pose.controls, dtype=np.complex128)
+    engine = deformer.engine
+    vertices = make_cage(pose.cage).vertices
+    D = cauchy_green_derivative(vertices, z)  # the public coordinates, not the engine's matrix
+    n = vertices.size
+    rng = np.random.default_rng(3)
+    proved = unproved = 0
+    for _ in range(30):
+        deformer.deform(pose.controls + 0.06 * pose.size * (
+            rng.normal(size=pose.controls.size) + 1j * rng.normal(size=pose.controls.size)))
+        for scale in (1e-3, 1e-2, 0.1):  # candidate states at several distances
+            end = engine._x + scale * pose.size / np.sqrt(n) * (rng.normal(size=2 * n) + 1j * rng.normal(size=2 * n))
+            ok = engine._certified(engine._x, end)
+            proved, unproved = proved + ok.sum(), unproved + (~ok).sum()
+            for s in (0.0, 0.5, 1.0):
+                x = engine._x + s * (end - engine._x)
+                phi, psi = D[ok] @ x[:n], D[ok] @ np.conj(x[n:])
+                assert np.all(np.abs(psi) <= p2p_rigid.MAX_DILATATION * np.abs(phi) * (1 + 1e-9))
+    assert proved > 0.2 * (proved + unproved) and unproved > 0.01 * (proved + unproved)
+    # A slow drag of the fin: few points need the dense check, and no frame folds.
+    evaluated = []
+    original = p2p_rigid.RigidP2P._derivatives_at
+    monkeypatch.setattr(p2p_rigid.RigidP2P, "_derivatives_at",
+                        lambda self, x, rows=None: evaluated.append(z.size if rows is None else len(rows))
+                        or original(self, x, rows))
+    deformer.reset()
+    targets = pose.controls.copy()
+    for k in range(30):
+        targets[-1] = pose.controls[-1] + 0.002j * pose.size * k
+        deformer.deform(targets)
+        assert not deformer.status.folded
+    print(sum(evaluated) / (2 * 30 * z.size))
+    assert sum(evaluated) < 0.25 * (2 * 30 * z.size)  # the dense check would be 2 per frame
+    phi = D @ engine._x[:n]
+    assert np.abs(engine.derivatives()[0] - phi).max() < 1e-6 * np.abs(phi).max()  # on demand, exact
+
+
+@pytest.mark.parametrize("make", [figure_arm, mermaid_fin], ids=lambda make: make.__name__)
+def test_a_fixed_control_at_a_free_end_turns_its_part_by_45_degrees_without_folding(make):
+    """A Fixed empty at the end of a limb (hand, fin), the other pins where they were: the part
+    around it turns by the empty's angle, every vertex fold-free (finite-difference Jacobians)."""
+    pose = make()
+    z = pose.points(0.06)
+    end = pose.controls[-1]
+    part = z[np.abs(z - end) < 0.25]
+    h = 1e-5 * pose.size
+    stencil = np.concatenate([z + h, z - h, z + 1j * h, z - 1j * h])
+    angles = np.full(pose.controls.size, np.nan)
+    angles[-1] = 0.0
+    mask, _ = fixed_rotations(angles)
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([part, stencil]), pose.controls,
+                    dtype=np.complex128, derivative_targets=mask)
+    for angle in (0.2, 0.6, np.pi / 4):
+        deformer.reset()
+        moved = deformer.deform(pose.controls, np.exp([1j * angle]))
+        assert not deformer.status.folded, angle
+        f = moved[part.size:].reshape(4, z.size)
+        fx, fy = (f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)
+        assert (fx.real * fy.imag - fx.imag * fy.real).min() > 0, angle
+        # The part's best-fitting rotation (exact geometry, not the solver's Phi') is the angle.
+        assert abs(np.angle(p2p_rigid._rotation_change(part, moved[:part.size])) - angle) < 0.05 * angle
