@@ -24,12 +24,17 @@ least-squares problem, reduced at bind by one QR of the ``Phi`` rows (the
 reduced system; a frame iterates local and global steps on ``S`` samples
 (products of ``S x 2n`` matrices), warm-started from the previous frame,
 until the energy changes by less than ``tolerance`` relative, then evaluates
-the mesh with one complex64 product by ``[C; C']``.
+the mesh positions with two complex64 products by ``C`` (``Phi'``, ``Psi'`` at
+the mesh only when asked: ``singular_values``, ``derivative=True``).
 
-Fold-free: ``|Psi'| <= MAX_DILATATION |Phi'|`` is checked at every mesh
-vertex.  A pose that breaks it is replaced by the furthest state on the
-segment from the last accepted one that keeps it (the map is linear in
-``x``, so each vertex gives a quadratic in the step), and ``message`` says so.
+Fold-free: ``|Psi'| <= MAX_DILATATION |Phi'|`` holds at every mesh vertex.
+Each frame bounds, per vertex, how far ``Phi'`` and ``Psi'`` can have moved
+since that vertex was last checked exactly (the row norm of ``C'`` times the
+change of the coefficients, over the whole segment to the new state); only
+vertices the bound cannot clear get their rows of ``C'`` evaluated.  A pose
+that breaks it is replaced by the furthest state on the segment from the last
+accepted one that keeps it (the map is linear in ``x``, so each vertex gives
+a quadratic in the step), and ``message`` says so.
 """
 
 from __future__ import annotations
