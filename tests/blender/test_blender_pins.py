@@ -114,3 +114,51 @@ def test_the_sidebar_tab_shows_the_same_panels(ext):
         assert sidebar.draw is properties.draw  # one implementation, two places
         assert sidebar.bl_label == properties.bl_label
     assert bpy.types.VIEW3D_PT_complex_deform_output.bl_parent_id == "VIEW3D_PT_complex_deform"
+
+
+class _Layout:
+    """Records what a panel's draw shows."""
+
+    def __init__(self):
+        self.texts, self.props, self.ops = [], [], []
+        self.use_property_split = False
+        self.enabled = True
+
+    def row(self, **_):
+        return self
+
+    column = box = row
+
+    def prop(self, _data, name, **_):
+        self.props.append(name)
+
+    def operator(self, idname, **_):
+        self.ops.append(idname)
+        return type("Op", (), {})()
+
+    def label(self, text="", **_):
+        self.texts.append(text)
+
+
+def _draw(panel_class, obj):
+    from types import SimpleNamespace
+
+    layout = _Layout()
+    panel = SimpleNamespace(layout=layout, draw_status=getattr(panel_class, "draw_status", None))
+    panel_class.draw(panel, SimpleNamespace(object=obj, scene=bpy.context.scene))
+    return layout
+
+
+def test_the_new_panel_rows_draw(scene, ext):
+    panels = ext.blender.panels
+    empty = bpy.data.objects.new("Pin", None)
+    scene.collection.objects.link(empty)
+    assert {"depth", "rotation"} <= set(_draw(panels.OBJECT_PT_complex_deform_control, empty).props)
+    plane = bs.grid()
+    plane.complex_deform.method = "P2P_RIGID"
+    shown = _draw(panels.OBJECT_PT_complex_deform, plane)
+    assert {"controls", "smoothness", "exact_pins", "rigidity"} <= set(shown.props)  # from the registry
+    plane.complex_deform.show_distortion = True
+    output = _draw(ext.blender.output_panel.OBJECT_PT_complex_deform_output, plane)
+    assert "distortion_range" in output.props
+    assert any("1.30x" in text for text in output.texts) and any("fold" in text.lower() for text in output.texts)
