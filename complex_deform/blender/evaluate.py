@@ -483,8 +483,7 @@ def _update(obj, depsgraph) -> bool:
     positions = _mesh_local(item, to_local, moved)
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
-    scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
-    item.written = scene_io.mesh_positions(mesh)
+    item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
     overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
                     lambda: build_deformer(data, key, derivative=True))
     item.signature = signature

@@ -181,8 +181,10 @@ def bezier_map(layout: tuple) -> np.ndarray:
 def cage_controls_world(cage, depsgraph) -> tuple[np.ndarray, tuple] | None:
     """A plain Bézier cage's world-space controls and layout (see ``_bezier_controls``); None where its
     points must come from the evaluation (``cage_world``) or it is a Poly cage."""
+    if cage.type != "CURVE" or len(cage.data.splines) != 1 or cage.data.splines[0].type != "BEZIER":
+        return None  # first: a Poly cage is read by cage_world, which checks exactness itself
     evaluated = cage.evaluated_get(depsgraph)
-    if not evaluated.is_evaluated or not _points_are_exact(cage, depsgraph) or cage.data.splines[0].type != "BEZIER":
+    if not evaluated.is_evaluated or not _points_are_exact(cage, depsgraph):
         return None
     controls, layout = _bezier_controls(evaluated.data.splines[0])
     return transform(as_array(evaluated.matrix_world), controls), layout
@@ -262,8 +264,10 @@ def deformation_input(mesh) -> np.ndarray:
 
 
 def write_positions(mesh, positions: np.ndarray, rest_keys: dict, rest_positions: np.ndarray,
-                    rest_input: np.ndarray) -> None:
-    """Write deformed positions (``(m, 3)`` float32) to the mesh and its shape keys.
+                    rest_input: np.ndarray) -> np.ndarray:
+    """Write deformed positions (``(m, 3)`` float32) to the mesh and its shape keys; returns the ``(m, 3)``
+    float32 positions now in the mesh (what ``mesh_positions`` would read back: the caller keeps it
+    instead of reading the mesh again).
 
     With shape keys Blender shows the key mix, not the positions, so every
     key is moved by the same displacement as the basis: the keys' offsets
@@ -277,8 +281,10 @@ def write_positions(mesh, positions: np.ndarray, rest_keys: dict, rest_positions
             block.data.foreach_set("co", moved.ravel())
         keys.update_tag()
         positions = (rest_positions + displacement).astype(np.float32)
-    mesh.attributes["position"].data.foreach_set("vector", np.ascontiguousarray(positions, np.float32).ravel())
+    positions = np.ascontiguousarray(positions, np.float32)
+    mesh.attributes["position"].data.foreach_set("vector", positions.ravel())
     mesh.update_tag()
+    return positions
 
 
 def restore_positions(mesh, rest_positions: np.ndarray, rest_keys: dict) -> list[str]:

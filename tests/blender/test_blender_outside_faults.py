@@ -151,3 +151,31 @@ def test_an_edit_mode_edit_pauses_the_plane_and_is_kept(scene):
     scene.frame_set(2)
     assert "changed outside" in plane.complex_deform.last_error
     assert np.array_equal(bs.data_positions(plane), edited)
+
+
+def test_with_shape_keys_playback_is_not_paused_but_an_outside_write_is(scene):
+    # The handler keeps the array it wrote instead of reading the mesh back: with shape keys the
+    # positions it writes are the rest positions plus the basis's displacement, not its product.
+    plane = bs.grid()
+    plane.shape_key_add(name="Basis")
+    lift = plane.shape_key_add(name="Lift")
+    for index, point in enumerate(lift.data):
+        point.co.z += 0.05 * (index % 5)
+    lift.value = 0.5
+    cage = bs.bezier_circle(radius=2.2)
+    assert bs.bind(plane, cage=cage) == {"FINISHED"}
+    point = cage.data.splines[0].bezier_points[0]
+    for frame in range(2, 6):  # several writes: each frame compares the mesh with the last write
+        point.co.x += 0.05 if frame % 2 else -0.08
+        scene.frame_set(frame)
+        assert plane.complex_deform.last_error == "", frame
+    moved = bs.data_positions(plane).copy()
+    displaced = moved.copy()
+    displaced[:, 2] += 0.25
+    plane.data.attributes["position"].data.foreach_set("vector", displaced.ravel())
+    plane.data.update_tag()
+    point.co.x += 0.2
+    scene.frame_set(6)
+    status = plane.complex_deform.last_error
+    assert "changed outside" in status, status
+    assert np.array_equal(bs.data_positions(plane), displaced)
