@@ -162,6 +162,9 @@ def test_with_shape_keys_playback_is_not_paused_but_an_outside_write_is(scene):
     for index, point in enumerate(lift.data):
         point.co.z += 0.05 * (index % 5)
     lift.value = 0.5
+    own = bs.data_positions(plane).copy()  # the mesh's own positions, apart from the basis key's
+    own[:, 2] += 0.01
+    plane.data.attributes["position"].data.foreach_set("vector", own.ravel())
     cage = bs.bezier_circle(radius=2.2)
     assert bs.bind(plane, cage=cage) == {"FINISHED"}
     point = cage.data.splines[0].bezier_points[0]
@@ -169,9 +172,8 @@ def test_with_shape_keys_playback_is_not_paused_but_an_outside_write_is(scene):
         point.co.x += 0.05 if frame % 2 else -0.08
         scene.frame_set(frame)
         assert plane.complex_deform.last_error == "", frame
-    moved = bs.data_positions(plane).copy()
-    displaced = moved.copy()
-    displaced[:, 2] += 0.25
+    displaced = bs.data_positions(plane).astype(np.float32)
+    displaced[:, 2] += np.float32(0.25)
     plane.data.attributes["position"].data.foreach_set("vector", displaced.ravel())
     plane.data.update_tag()
     point.co.x += 0.2
