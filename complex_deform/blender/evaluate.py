@@ -266,14 +266,14 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
                               lambda: _check_cage_scale(cage, depsgraph))
         controls = frame_inputs.cage_controls(cage, depsgraph) if spec.linear else None
         if controls is not None and scene_io.bezier_map(controls[1]).shape[0] == data.cage.size:
-            return scene_io.to_plane(scene_io.transform(frame_inverse, controls[0])), None, controls[1]
+            return frame_inputs.in_frame(("controls of", cage.session_uid), depsgraph, frame_inverse, controls[0]), None, controls[1]
         points = frame_inputs.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
-        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None, None
+        return frame_inputs.in_frame(("cage", cage.session_uid), depsgraph, frame_inverse, points), None, None
     locations, matrices = frame_inputs.empties_world(empties, depsgraph)
-    targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
+    targets = frame_inputs.in_frame(frame_inputs.empties_key(empties), depsgraph, frame_inverse, locations)
     if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
         derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
     return targets, derivatives, None

@@ -100,10 +100,13 @@ def bound_empties(settings, control_names: list[str], by_name) -> list:
     return _memo(key, None, lambda: rest.bound_empties(settings, control_names, by_name))
 
 
+def empties_key(empties) -> tuple:
+    return "empties", tuple(None if e is None else e.session_uid for e in empties)
+
+
 def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     """``scene_io.empties_world``, once per pass for the same empties."""
-    key = ("empties", tuple(None if e is None else e.session_uid for e in empties))
-    return _memo(key, depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
+    return _memo(empties_key(empties), depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
 
 
 def depths(empties) -> np.ndarray:
@@ -120,6 +123,13 @@ def matrix_world(obj, depsgraph, only_evaluated: bool = False) -> np.ndarray | N
         return scene_io.as_array(evaluated.matrix_world), evaluated.is_evaluated
     matrix, evaluated = _memo(("matrix", obj.session_uid), depsgraph, read)
     return None if only_evaluated and not evaluated else matrix
+
+
+def in_frame(label: tuple, depsgraph, frame_inverse: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """World ``points`` (read as ``label`` says) in a binding frame, as plane coordinates, once per pass
+    for planes that share the frame (those bound to one cage).  Do not modify the array."""
+    key = ("in frame", label, frame_inverse.tobytes())
+    return _memo(key, depsgraph, lambda: scene_io.to_plane(scene_io.transform(frame_inverse, points)))
 
 
 # --- transforms per pose ----------------------------------------------------
