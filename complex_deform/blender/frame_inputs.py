@@ -192,11 +192,12 @@ def per_pose(key: tuple, matrix: np.ndarray, check) -> None:
 
 # --- our own writes ---------------------------------------------------------
 
-_written: set[int] = set()  # session ids of the meshes written since the last update
+_written: dict[int, bool] = {}  # session id -> is an object (else its mesh), of the planes written since the last update
 
 
 def note_written(obj) -> None:
-    _written.add(obj.data.session_uid)
+    _written[obj.data.session_uid] = False
+    _written[obj.session_uid] = True
 
 
 def forget_written() -> None:
@@ -211,16 +212,10 @@ def is_own_echo(updates) -> bool:
     """
     if not _written:
         return False
-    import bpy
-
-    written = set(_written)
+    written = dict(_written)
     _written.clear()
     for update in updates:
-        original = update.id.original
-        if original.session_uid in written:
-            continue
-        if isinstance(original, bpy.types.Object) and original.type == "MESH" and \
-                original.data.session_uid in written and not update.is_updated_transform:
-            continue  # the object of a written mesh: its geometry changed, it did not move
-        return False
+        is_object = written.get(update.id.original.session_uid)
+        if is_object is None or (is_object and update.is_updated_transform):
+            return False  # not ours, or the object of a written mesh moved (its geometry alone changed in an echo)
     return True
