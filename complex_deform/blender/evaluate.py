@@ -274,14 +274,14 @@ def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties,
                               lambda: _check_cage_scale(cage, depsgraph))
         controls = frame_inputs.cage_controls(cage, depsgraph) if spec.linear else None
         if controls is not None and scene_io.bezier_map(controls[1]).shape[0] == data.cage.size:
-            return scene_io.to_plane(scene_io.transform(frame_inverse, controls[0])), None, controls[1]
+            return frame_inputs.in_frame(("controls of", cage.session_uid), depsgraph, frame_inverse, controls[0]), None, controls[1]
         points = frame_inputs.cage_world(cage, depsgraph)
         if points.shape[0] != data.cage.size:
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
-        return scene_io.to_plane(scene_io.transform(frame_inverse, points)), None, None
+        return frame_inputs.in_frame(("cage", cage.session_uid), depsgraph, frame_inverse, points), None, None
     locations, matrices = frame_inputs.empties_world(empties, depsgraph)
-    targets = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
+    targets = frame_inputs.in_frame(frame_inputs.empties_key(empties), depsgraph, frame_inverse, locations)
     if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
         derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
     return targets, derivatives, None
@@ -491,8 +491,7 @@ def _update(obj, depsgraph) -> bool:
     positions = _mesh_local(item, to_local, moved)
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
-    scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
-    item.written = scene_io.mesh_positions(mesh)
+    item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
     overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
                     lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
