@@ -14,7 +14,7 @@ python_for = $(if $(filter $(NEWEST),$(1)),$(PYTHON_3.13),$(PYTHON_3.11))
 PY := .venv/bin/python
 STAMP := .venv/.installed
 # The one extension zip every version installs (built with the newest Blender's CLI).
-ZIP := dist/complex_deform-$(shell sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml).zip
+ZIP := dist/complex_deform-$(shell sed -n 's/^__version__ = "\(.*\)"/\1/p' complex_deform/__init__.py).zip
 
 .PHONY: demo figures scenes test test-quick test-core $(addprefix test-,$(LTS)) fuzz bench build clean
 

@@ -9,6 +9,7 @@ CLI that ships inside the ``bpy`` wheel; the zip is then validated.
 from __future__ import annotations
 
 import argparse
+import re
 import importlib.util
 import shutil
 import subprocess
@@ -34,6 +35,22 @@ def extension_cli() -> Path:
     return found[-1]
 
 
+def version() -> str:
+    """``complex_deform.__version__``, read without importing the package."""
+    found = re.search(r'^__version__ = "([^"]+)"', (PACKAGE / "__init__.py").read_text(), re.M)
+    if found is None:
+        sys.exit("build_extension: complex_deform/__init__.py has no __version__")
+    return found.group(1)
+
+
+def stamped_manifest() -> str:
+    """The manifest with the package's version written after its ``id`` (the version's one place)."""
+    text = MANIFEST.read_text()
+    if re.search(r"^version\s*=", text, re.M):
+        sys.exit("build_extension: blender_manifest.toml must not hold a version; set complex_deform.__version__")
+    return re.sub(r'^(id = .*)$', lambda m: f'{m.group(1)}\nversion = "{version()}"', text, count=1, flags=re.M)
+
+
 def run(cli: Path, *args: str) -> None:
     subprocess.run([sys.executable, str(cli), *args], check=True)
 
@@ -44,7 +61,7 @@ def build(out: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="complex_deform_build_") as tmp:
         stage = Path(tmp) / "complex_deform"
         shutil.copytree(PACKAGE, stage, ignore=IGNORED)
-        shutil.copy2(MANIFEST, stage / MANIFEST.name)
+        (stage / MANIFEST.name).write_text(stamped_manifest())
         run(cli, "build", "--source-dir", str(stage), "--output-dir", str(out))
     zips = sorted(out.glob("complex_deform-*.zip"), key=lambda p: p.stat().st_mtime)
     if not zips:

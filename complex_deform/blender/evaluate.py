@@ -195,7 +195,7 @@ def bind(obj, depsgraph) -> rest.Rest:
                      lambda: core.live(deformer))
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
-    item.signature = _inputs(obj, settings, settings, item, depsgraph)[-1]
+    item.signature = _frame_state(obj, settings, item, depsgraph)[-1]
     item.written = scene_io.mesh_positions(obj.data)
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
@@ -252,16 +252,14 @@ def _deformation_input(mesh, positions, keys):
     return keys[shape_keys.reference_key.name]
 
 
-def _targets(settings, live, data: rest.Rest, depsgraph, frame_inverse, empties, fixed, spec=None):
+def _targets(settings, data: rest.Rest, depsgraph, frame_inverse, empties, fixed, spec=None):
     """Current targets (and derivative targets) in the rest frame, and the targets' layout.
 
-    Pointers come from ``settings``, method and options from ``live`` (the
-    same group today; kept apart so a caller may pass other option values).
     The layout is None (targets are the cage's evaluated points or the
     controls), or a plain Bézier cage's layout: the targets are then its
     control points and handles, for a deformer composed with its evaluation map.
     """
-    spec = spec or methods.by_blender_id(live.method)
+    spec = spec or methods.by_blender_id(settings.method)
     derivatives = None
     if spec.driven_by == CAGE:
         cage = settings.cage
@@ -363,14 +361,14 @@ def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.nda
     return frame_inputs.rigid_frame(matrix)
 
 
-def _inputs(obj, settings, live, item, depsgraph):
+def _frame_state(obj, settings, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
-    spec = frame_inputs.method_spec(live)
+    spec = frame_inputs.method_spec(settings)
     empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
-    key = settings_key(live, empties, spec)
+    key = settings_key(settings, empties, spec)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
     frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
-    targets, derivatives, layout = _targets(settings, live, item.rest, depsgraph, frame_inverse, empties, fixed, spec)
+    targets, derivatives, layout = _targets(settings, item.rest, depsgraph, frame_inverse, empties, fixed, spec)
     if layout is not None:  # a Bézier cage: 3 columns per Bézier point, not one per evaluated point
         key = (*key, layout)
     to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
@@ -470,8 +468,7 @@ def _update(obj, depsgraph) -> bool:
     # Settings come from the original: the animation system writes animated
     # values back to it for the active depsgraph, while the evaluated copy can
     # be stale (it is not re-evaluated when only ID properties change).
-    live = settings
-    if not live.enabled:
+    if not settings.enabled:
         if item.showing_rest:
             return False
         scene_io.restore_positions(mesh, data.positions, data.keys)
@@ -480,7 +477,7 @@ def _update(obj, depsgraph) -> bool:
         item.signature, item.showing_rest = None, True
         return True
     item.showing_rest = False
-    key, targets, derivatives, to_local, depths, signature = _inputs(obj, settings, live, item, depsgraph)
+    key, targets, derivatives, to_local, depths, signature = _frame_state(obj, settings, item, depsgraph)
     if signature == item.signature:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
@@ -512,7 +509,7 @@ def _redraw() -> None:
 
 # --- which objects to update ------------------------------------------------
 
-def inputs_of(obj) -> set[int]:
+def watched_ids(obj) -> set[int]:
     """Session ids of every datablock whose change can move ``obj``'s vertices."""
     settings = obj.complex_deform
     ids = {obj.session_uid, obj.data.session_uid}
@@ -533,7 +530,7 @@ def update_scene(depsgraph, changed: set[int] | None = None) -> int:
         for obj in _bound_objects(bpy.data.objects):
             if scene_objects.get(obj.name) is None:
                 continue
-            if changed is not None and not (changed & inputs_of(obj)):
+            if changed is not None and not (changed & watched_ids(obj)):
                 continue
             if update(obj, depsgraph):
                 frame_inputs.note_written(obj)

@@ -149,7 +149,7 @@ def isolated_scene(context, obj, camera, size):
     """A temporary scene with ``obj``, its inputs and ``camera``, set up for a flat, transparent PNG."""
     temporary = bpy.data.scenes.new("Complex Deform Export")
     try:
-        for linked in {obj, camera, *_inputs(obj)}:
+        for linked in {obj, camera, *scene_io.driving_objects(obj.complex_deform)}:
             temporary.collection.objects.link(linked)
         temporary.camera = camera
         temporary.frame_current = context.scene.frame_current
@@ -173,14 +173,6 @@ def isolated_scene(context, obj, camera, size):
         yield temporary
     finally:
         bpy.data.scenes.remove(temporary)
-
-
-def _inputs(obj) -> list:
-    settings = obj.complex_deform
-    found = [settings.cage] if settings.cage is not None else []
-    if settings.controls is not None:
-        found += list(settings.controls.all_objects)
-    return found
 
 
 def export_camera():

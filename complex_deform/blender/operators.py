@@ -56,7 +56,7 @@ class _BindBase:
         self.report({"INFO"}, f"Bound '{obj.name}': {data.n_vertices} vertices, "
                               f"{data.cage.size} cage points, {data.controls.size} controls "
                               f"in {data.seconds:.2f} s")
-        inputs = scene_io.inputs(obj.complex_deform)
+        inputs = scene_io.driving_objects(obj.complex_deform)
         moving = [o.name for o in inputs if notices.animated(o)]
         if moving and context.scene.frame_current != context.scene.frame_start:
             self.report({"WARNING"}, f"Bound at frame {context.scene.frame_current}, where {', '.join(moving)} "

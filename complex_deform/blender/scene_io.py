@@ -209,7 +209,7 @@ def control_empties(collection) -> list:
     return sorted((o for o in collection.all_objects if o.type == "EMPTY"), key=lambda o: o.name)
 
 
-def inputs(settings) -> list:
+def driving_objects(settings) -> list:
     """The cage and control empties that drive an object (those set)."""
     cage = [settings.cage] if settings.cage is not None else []
     return cage + control_empties(settings.controls)

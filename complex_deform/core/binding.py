@@ -88,7 +88,7 @@ class Deformer:
             )
         return values
 
-    def inputs(self, targets, derivatives=None) -> np.ndarray:
+    def input_vector(self, targets, derivatives=None) -> np.ndarray:
         """The checked vector the matrix multiplies: targets, then derivative targets."""
         values = self._check_targets(targets, self.n_targets, "targets")
         if self.n_derivatives:
@@ -130,7 +130,7 @@ class Deformer:
         target values of ``g'`` at the constrained control points,
         ``s * exp(i * theta)``; they default to 1 (no rotation, no scale).
         """
-        return self.product(self.inputs(targets, derivatives))
+        return self.product(self.input_vector(targets, derivatives))
 
 
 @dataclass

@@ -41,7 +41,7 @@ class LiveDeformer:
         return getattr(self.deformer, name)
 
     def deform(self, targets, derivatives=None) -> np.ndarray:
-        inputs = self.deformer.inputs(targets, derivatives)
+        inputs = self.deformer.input_vector(targets, derivatives)
         matrix = self.deformer.matrix
         if self._inputs is not None:
             changed = np.flatnonzero(inputs != self._inputs)

@@ -77,3 +77,14 @@ def test_manifest_minimum_is_the_oldest_blender_in_the_matrix(extension_zip):
     assert bpy.app.version[:2] in pinned, f"Blender {bpy.app.version} is not in the matrix"
     assert bpy.app.version == pinned[bpy.app.version[:2]]  # the pinned release is the one running
     assert bpy.app.version >= minimum
+
+
+def test_the_zip_carries_the_packages_version_its_one_place(extension_zip):
+    import re
+
+    source = re.search(r'^__version__ = "([^"]+)"', (ROOT / "complex_deform" / "__init__.py").read_text(), re.M)
+    with zipfile.ZipFile(extension_zip) as archive:
+        manifest = tomllib.loads(archive.read("blender_manifest.toml").decode())
+    assert manifest["version"] == source.group(1)
+    assert extension_zip.name == f"complex_deform-{source.group(1)}.zip"
+    assert not re.search(r"^version\s*=", (ROOT / "blender_manifest.toml").read_text(), re.M)
