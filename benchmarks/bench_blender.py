@@ -136,10 +136,14 @@ def bench_extension(method, subdivisions, repeats):
     return len(plane.data.vertices), bind_s, edit_ms, playback_ms
 
 
-def bench_mesh_deform(subdivisions, repeats):
+def bench_mesh_deform(subdivisions, repeats, n_cage=N_CAGE, every_point=False):
+    """Mesh Deform on the same plane and the cage extruded: bind seconds and the median frame (ms).
+
+    A frame moves one prism vertex (an edit) or, with ``every_point``, all of them (playback).
+    """
     bpy.ops.wm.read_homefile(use_empty=True)
     plane = make_plane(subdivisions)
-    prism = make_prism_cage(cage_outline())
+    prism = make_prism_cage(cage_outline(n_cage))
     modifier = plane.modifiers.new("MeshDeform", "MESH_DEFORM")
     modifier.object, modifier.precision = prism, 5
     activate(plane)
@@ -148,10 +152,15 @@ def bench_mesh_deform(subdivisions, repeats):
     bpy.context.view_layer.update()  # the bind happens on the next evaluation
     bind_s = time.perf_counter() - started
     assert modifier.is_bound
+    rest = np.array([v.co[:] for v in prism.data.vertices])
     frames = []
     for step in range(repeats):
-        vertex = prism.data.vertices[step % N_CAGE]
-        vertex.co.x += 0.01 * (1 if step % 2 else -1)
+        if every_point:
+            moved = rest.copy()
+            moved[:, 0] += 0.01 * np.sin(0.05 * (step + 1))
+            prism.data.vertices.foreach_set("co", moved.astype(np.float32).ravel())
+        else:
+            prism.data.vertices[step % len(rest)].co.x += 0.01 * (1 if step % 2 else -1)
         prism.data.update_tag()
         started = time.perf_counter()
         bpy.context.view_layer.update()

@@ -23,8 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks.bench_blender import (activate, blender_env, cage_outline, make_curve_cage, make_plane,  # noqa: E402
-                                      make_prism_cage, median_ms)
+from benchmarks.bench_blender import (activate, bench_mesh_deform, blender_env, cage_outline,  # noqa: E402
+                                      make_curve_cage, make_plane, median_ms)
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
@@ -89,31 +89,6 @@ def bench_method(ext, method, subdivisions, n_cage, n_controls, frames, amplitud
     return len(plane.data.vertices), bind_s, median_ms(times), iterations, converged, folded
 
 
-def bench_mesh_deform(subdivisions, n_cage, frames):
-    bpy.ops.wm.read_homefile(use_empty=True)
-    plane = make_plane(subdivisions)
-    prism = make_prism_cage(cage_outline(n_cage))
-    modifier = plane.modifiers.new("MeshDeform", "MESH_DEFORM")
-    modifier.object, modifier.precision = prism, 5
-    activate(plane)
-    started = time.perf_counter()
-    bpy.ops.object.meshdeform_bind(modifier=modifier.name)
-    bpy.context.view_layer.update()  # the bind happens on the next evaluation
-    bind_s = time.perf_counter() - started
-    assert modifier.is_bound
-    rest = np.array([v.co[:] for v in prism.data.vertices])
-    times = []
-    for frame in range(1, frames + 1):
-        moved = rest.copy()
-        moved[:, 0] += 0.01 * np.sin(0.05 * frame)
-        prism.data.vertices.foreach_set("co", moved.astype(np.float32).ravel())
-        prism.data.update_tag()
-        started = time.perf_counter()
-        bpy.context.view_layer.update()
-        times.append(time.perf_counter() - started)
-    return len(plane.data.vertices), bind_s, median_ms(times)
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
@@ -128,7 +103,7 @@ def main():
             rows[method] = bench_method(ext, method, subdivisions, n_cage, n_controls, args.frames, args.amplitude)
         rows["P2P_RIGID dense"] = bench_method(ext, "P2P_RIGID", subdivisions, n_cage, n_controls, args.frames,
                                                args.amplitude, dense=True)
-        m, md_bind, md_ms = bench_mesh_deform(subdivisions, n_cage, args.frames)
+        m, md_bind, md_ms = bench_mesh_deform(subdivisions, args.frames, n_cage, every_point=True)
         label = f"{m} x {n_cage}, p={n_controls}"
         p2p_ms = rows["P2P"][2]
         for method, (_m, bind_s, frame_ms, iterations, converged, folded) in rows.items():
