@@ -50,6 +50,8 @@ def _progress(context):
 
 # --- image to plane -----------------------------------------------------------
 
+VERTEX_COUNT = dict(name="Vertex Count", default=4000, min=16, soft_max=100000, max=1000000)  # make and remesh
+
 class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
     """Make a plane showing an image, triangulated densely, cut to the image's opaque part"""
 
@@ -67,8 +69,8 @@ class COMPLEX_DEFORM_OT_image_to_plane(bpy.types.Operator):
     filter_folder: BoolProperty(default=True, options={"HIDDEN", "SKIP_SAVE"})
     size: FloatProperty(name="Size", default=2.0, min=1e-4, soft_max=100.0, subtype="DISTANCE",
                         description="Length of the image's longer side")
-    vertex_count: IntProperty(name="Vertex Count", default=4000, min=16, soft_max=100000, max=1000000,
-                              description="About how many vertices the plane gets (denser deforms smoother)")
+    vertex_count: IntProperty(**VERTEX_COUNT, description="About how many vertices the plane gets "
+                              "(denser deforms smoother)")
     use_alpha_outline: BoolProperty(name="Alpha Outline", default=True,
                                     description="Leave out the transparent part: the mesh follows the "
                                     "image's alpha outline (off: the full rectangle)")
@@ -181,8 +183,7 @@ class COMPLEX_DEFORM_OT_remesh_plane(bpy.types.Operator):
     def poll(cls, context):
         return guards.passes(cls, guards.object_mode_problem(context.active_object, "remesh"))
 
-    vertex_count: IntProperty(name="Vertex Count", default=4000, min=16, soft_max=100000, max=1000000,
-                              description="About how many vertices the rebuilt plane gets")
+    vertex_count: IntProperty(**VERTEX_COUNT, description="About how many vertices the rebuilt plane gets")
 
     def invoke(self, context, event):
         obj = context.active_object
