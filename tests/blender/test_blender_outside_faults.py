@@ -23,19 +23,24 @@ def _bind_error(plane, **settings) -> str:
     return str(error.value)
 
 
+def _linked_back(scene, path, plane, cage):
+    """``plane`` and ``cage`` written to the library ``path``, removed, and linked back from it: the plane."""
+    names = [plane.name, cage.name]
+    bpy.data.libraries.write(str(path), {plane, cage})
+    bpy.data.objects.remove(plane)
+    bpy.data.objects.remove(cage)
+    with bpy.data.libraries.load(str(path), link=True) as (_source, target):
+        target.objects = list(names)  # Blender replaces the names in this list by the linked objects
+    for obj in target.objects:
+        scene.collection.objects.link(obj)
+    return target.objects[0]
+
+
 def test_a_plane_linked_from_a_library_is_refused_at_bind(scene, tmp_path):
     plane = bs.grid(name="LinkedPlane")
     cage = bs.bezier_circle(name="LinkedCage", radius=2.2)
     plane.complex_deform.cage = cage
-    library = tmp_path / "library.blend"
-    bpy.data.libraries.write(str(library), {plane, cage})
-    bpy.data.objects.remove(plane)
-    bpy.data.objects.remove(cage)
-    with bpy.data.libraries.load(str(library), link=True) as (source, target):
-        target.objects = ["LinkedPlane", "LinkedCage"]
-    for obj in target.objects:
-        scene.collection.objects.link(obj)
-    linked = bpy.data.objects["LinkedPlane"]
+    linked = _linked_back(scene, tmp_path / "library.blend", plane, cage)
     assert linked.library is not None
     message = _bind_error(linked)
     assert "linked from library" in message and "make it local" in message.lower(), message
@@ -118,15 +123,7 @@ def test_the_soft_constraint_message_names_exact_pins(scene):
 def test_a_bound_plane_linked_from_a_library_is_never_reported_restored(scene, tmp_path, capfd):
     plane, cage = _bound(scene)
     plane.name, cage.name = "BoundPlane", "BoundCage"
-    library = tmp_path / "bound.blend"
-    bpy.data.libraries.write(str(library), {plane, cage})
-    bpy.data.objects.remove(plane)
-    bpy.data.objects.remove(cage)
-    with bpy.data.libraries.load(str(library), link=True) as (_source, target):
-        target.objects = ["BoundPlane", "BoundCage"]
-    for obj in target.objects:
-        scene.collection.objects.link(obj)
-    linked = bpy.data.objects["BoundPlane"]
+    linked = _linked_back(scene, tmp_path / "bound.blend", plane, cage)
     assert linked.complex_deform.is_bound
     bs.activate(linked)
     assert bpy.ops.complex_deform.unbind() == {"FINISHED"}  # must not raise
