@@ -101,18 +101,24 @@ def time_frames(move, repeats):
     return median_ms(frames)
 
 
-def bench_extension(method, subdivisions, repeats):
-    bpy.ops.wm.read_homefile(use_empty=True)
-    plane = make_plane(subdivisions)
-    cage = make_curve_cage(cage_outline())
-    collection, empties = make_controls()
+def timed_bind(plane, cage, collection, method) -> float:
+    """Bind ``plane`` to ``cage`` and ``collection`` with ``method`` through the operator; seconds."""
     activate(plane)
     settings = plane.complex_deform
     settings.cage, settings.controls, settings.method = cage, collection, method
     started = time.perf_counter()
     bpy.ops.complex_deform.bind()
-    bind_s = time.perf_counter() - started
+    seconds = time.perf_counter() - started
     assert settings.is_bound, settings.last_error
+    return seconds
+
+
+def bench_extension(method, subdivisions, repeats):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    plane = make_plane(subdivisions)
+    cage = make_curve_cage(cage_outline())
+    collection, empties = make_controls()
+    bind_s = timed_bind(plane, cage, collection, method)
 
     points = empties if method == "P2P" else cage.data.splines[0].points
     offsets = [0.01 * (1 if step % 2 else -1) for step in range(repeats)]
@@ -132,7 +138,7 @@ def bench_extension(method, subdivisions, repeats):
             cage.data.update_tag()
 
     edit_ms, playback_ms = time_frames(edit, repeats), time_frames(playback, repeats)
-    assert settings.last_error == "", settings.last_error
+    assert plane.complex_deform.last_error == "", plane.complex_deform.last_error
     return len(plane.data.vertices), bind_s, edit_ms, playback_ms
 
 

@@ -23,8 +23,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks.bench_blender import (activate, bench_mesh_deform, blender_env, cage_outline,  # noqa: E402
-                                      make_curve_cage, make_plane, median_ms)
+from benchmarks.bench_blender import (bench_mesh_deform, blender_env, cage_outline,  # noqa: E402
+                                      make_curve_cage, make_plane, median_ms, timed_bind)
 
 import bpy  # noqa: E402
 import numpy as np  # noqa: E402
@@ -59,13 +59,8 @@ def bench_method(ext, method, subdivisions, n_cage, n_controls, frames, amplitud
     plane = make_plane(subdivisions)
     cage = make_curve_cage(cage_outline(n_cage))
     collection, spots, empties = make_controls(n_controls)
-    activate(plane)
+    bind_s = timed_bind(plane, cage, collection, method)
     settings = plane.complex_deform
-    settings.cage, settings.controls, settings.method = cage, collection, method
-    started = time.perf_counter()
-    bpy.ops.complex_deform.bind()
-    bind_s = time.perf_counter() - started
-    assert settings.is_bound, settings.last_error
     phase = np.random.default_rng(0).uniform(0, 2 * np.pi, n_controls)
     times, iterations, converged, folded = [], [], [], 0
     item = ext.blender.runtime.entry(plane.name, plane.complex_deform["cd_bind_id"])
