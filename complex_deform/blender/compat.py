@@ -40,10 +40,3 @@ def action_fcurves(animation_data):
     except ImportError:  # 4.2, 4.3
         return animation_data.action.fcurves
     return animdata_get_channelbag_for_assigned_slot(animation_data).fcurves
-
-
-
-def eevee_engine() -> str:
-    """The render engine id of EEVEE: "BLENDER_EEVEE_NEXT" in 4.2 to 4.5, "BLENDER_EEVEE" from 5.0."""
-    engines = {item.identifier for item in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
-    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in engines else "BLENDER_EEVEE"

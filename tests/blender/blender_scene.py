@@ -143,3 +143,9 @@ class Reference:
         moved = (deformer or self.deformer()).deform(in_plane(frame, targets_world), derivatives)
         to_local = self.obj.matrix_world.inverted() @ frame
         return np.array([(to_local @ Vector((z.real, z.imag, n)))[:] for z, n in zip(moved, self.rest_normal)])
+
+
+def eevee_engine() -> str:
+    """EEVEE's render engine id: "BLENDER_EEVEE_NEXT" in Blender 4.2 to 4.5, "BLENDER_EEVEE" from 5.0."""
+    engines = {item.identifier for item in bpy.types.RenderSettings.bl_rna.properties["engine"].enum_items}
+    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in engines else "BLENDER_EEVEE"

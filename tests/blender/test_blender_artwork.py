@@ -291,17 +291,12 @@ def half_alpha_png(tmp_path):
     return write_png(tmp_path / "half.png", rgba)
 
 
-def eevee_engine(scene) -> str:
-    engines = {item.identifier for item in scene.render.bl_rna.properties["engine"].enum_items}
-    return "BLENDER_EEVEE_NEXT" if "BLENDER_EEVEE_NEXT" in engines else "BLENDER_EEVEE"  # 4.2 / 4.5+
-
-
 @pytest.mark.parametrize("engine", ["EEVEE", "CYCLES"])
 def test_half_transparent_pixels_render_smoothly(scene, tmp_path, engine):
     plane = make_plane(half_alpha_png(tmp_path), shader="EMISSION", vertex_count=100)
     bs.ortho_camera(scene, 2.0)
     render = scene.render
-    render.engine = eevee_engine(scene) if engine == "EEVEE" else "CYCLES"
+    render.engine = bs.eevee_engine() if engine == "EEVEE" else "CYCLES"
     render.resolution_x, render.resolution_y, render.resolution_percentage = 32, 24, 100
     render.film_transparent = True
     if engine == "EEVEE":

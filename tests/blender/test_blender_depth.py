@@ -84,16 +84,12 @@ def _cross(u, v):
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-def _engines(ext):
-    return ["CYCLES", "BLENDER_WORKBENCH", ext.blender.compat.eevee_engine()]
-
-
-@pytest.mark.parametrize("engine_index", [0, 1, 2], ids=["cycles", "workbench", "eevee"])
-def test_the_part_with_the_higher_depth_is_in_front_where_they_overlap(scene, tmp_path, ext, engine_index):
+@pytest.mark.parametrize("engine", ["CYCLES", "BLENDER_WORKBENCH", "EEVEE"])
+def test_the_part_with_the_higher_depth_is_in_front_where_they_overlap(scene, tmp_path, engine):
     parts, red_pin, blue_pin = _two_parts(scene)
     overlap = _overlap_mask(parts)
     assert overlap.sum() >= 12, overlap.sum()  # the drag made a real overlap
-    engine = _engines(ext)[engine_index]
+    engine = bs.eevee_engine() if engine == "EEVEE" else engine
     for front, back, rgb in ((red_pin, blue_pin, RED), (blue_pin, red_pin, BLUE)):
         front.complex_deform.depth, back.complex_deform.depth = 1.0, 0.0
         pixels = _render(scene, engine, tmp_path)  # Blender images: row 0 at the bottom (y = -2)
