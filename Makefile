@@ -60,7 +60,7 @@ scenes: $(STAMP)
 
 # The fuzz suite at full size (tests/ runs a few hundred cases): a table of failures by kind.
 fuzz: $(STAMP)
-	$(PY) tools/fuzz.py --cases 10000
+	$(PY) tools/fuzz.py --cases 10000 --jobs $(or $(JOBS),2)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.bench_core

@@ -236,6 +236,15 @@ class Tally:
     def failures(self):
         return {k: v for k, v in self.checks.items() if v[0]}
 
+    def merge(self, other):
+        """Add another run's tally (a worker's share of the cases) to this one."""
+        self.cases += other.cases
+        for key, (count, worst, total) in other.checks.items():
+            mine = self.checks.get(key, (0, 0.0, 0))
+            self.checks[key] = (mine[0] + count, max(mine[1], worst), mine[2] + total)
+        for key, where in other.examples.items():
+            self.examples[key] = (self.examples.get(key, []) + where)[:3]
+
 
 def _relative(a, b, size):
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b)), initial=0.0)) / size
