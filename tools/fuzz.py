@@ -60,6 +60,8 @@ def main(argv=None) -> int:
             tally.merge(done)
             print(f"{tally.cases} cases, {len(tally.failures)} failing checks, "
                   f"{time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
+            for key, where in sorted(done.examples.items()):  # at once: a long run can be cut short
+                print(f"  failed {' / '.join(key)}: {'; '.join(where)}", file=sys.stderr, flush=True)
     if tally.cases < len(indices):
         print(f"stopped after {args.minutes:g} minutes")
     print(fc.table(tally))
