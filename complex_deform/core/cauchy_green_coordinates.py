@@ -74,6 +74,11 @@ def edge_logs(cage: Cage, z: np.ndarray, edge: np.ndarray | None = None):
     ``(m, n)`` array as few times as possible: this is the whole cost of a
     bind.
     """
+    # Only differences enter, so centring changes no value, but a point moved onto its edge
+    # (the foot a + t (b - a)) then keeps its digits on a cage far from the origin.
+    centre = cage.centre
+    if centre:
+        cage, z = cage.centred(), z - centre
     if edge is not None:
         B_closed, log_abs, angle = _sample_logs(cage, z, edge)
         winding = np.ones(z.size)

@@ -291,9 +291,11 @@ def make_cage(cage) -> Cage:
     area = signed_area(vertices)
     if abs(area) <= AREA_TOL * scale * scale:
         raise zero_area
-    # Internally counter-clockwise; caller vertex k of a clockwise cage sits at internal n-1-k.
+    # Internally counter-clockwise from the lowest vertex (least y, then least x): the same polygon
+    # given in either orientation or from any first vertex is the same internal cage, bit for bit.
     clockwise = area < 0
     at = np.arange(n)[::-1] if clockwise else np.arange(n)  # caller index of each ccw position
+    at = np.roll(at, -int(np.flatnonzero(at == np.lexsort((vertices.real, vertices.imag))[0])[0]))
     order = np.empty(n, dtype=np.intp)
     order[at] = np.arange(n)
     return Cage(vertices[at].copy(), order, clockwise)

@@ -136,3 +136,27 @@ def test_szego_and_p2p_refuse_over_budget_binds_before_the_work_in_the_artists_t
         assert "memory_limit=" not in str(error.value)
     assert szego.work_bytes(2000) < 1 << 30  # the default budget covers a 2000-point Szegő bind
     assert p2p.work_bytes(6000, 8) > 1 << 30  # and refuses (not MemoryError) a 6000-point P2P one
+
+
+def test_a_point_moved_onto_a_short_edge_far_away_keeps_its_digits():
+    """Snapped points get their foot on the edge in centred coordinates: at 1e4 of the size from the
+    origin the foot a + t (b - a) would be 1e-12 off, which near the vertex of a 1e-4 edge moved the
+    coordinates by 7e-9 (fuzz case 279: 1e-8).  Reference: the same numbers moved back to the origin, exactly."""
+    far = 3e4 + 1e4j
+    cage = CUT - CUT.mean() + far
+    edge = 2  # the short one
+    a, b = cage[edge], cage[edge + 1]
+    points = a + np.array([1e-6, 1e-4, 0.5, 0.99]) * (b - a)  # rounded off the line by about 1e-12
+    assert (winding_numbers(cage, points) == 0).any()  # some are outside: they are moved onto the edge
+    near_origin = cauchy_green(cage - far, points - far)  # exact (Sterbenz): the very same numbers
+    assert np.abs(cauchy_green(cage, points) - near_origin).max() < 1e-12
+
+
+@pytest.mark.parametrize("method", ["cauchy_green", "szego", "mean_value"])
+def test_the_same_polygon_from_any_first_vertex_or_orientation_is_bound_bit_for_bit(method):
+    cage, z = blob(17, lobes=3), np.array([0.1 + 0.2j, -0.3j, 0.5, 0.2 - 0.1j])
+    reference = bind(method, cage, z, dtype=np.complex128).matrix
+    for shift in (1, 5, 16):
+        assert np.array_equal(bind(method, np.roll(cage, shift), z, dtype=np.complex128).matrix,
+                              np.roll(reference, shift, axis=1))
+    assert np.array_equal(bind(method, cage[::-1], z, dtype=np.complex128).matrix, reference[:, ::-1])

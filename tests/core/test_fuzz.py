@@ -46,5 +46,14 @@ def test_the_checks_can_fail():
     tally = fc.Tally()
     tally.record(("x", "complex128", "rest identity"), 1e-8, fc.TOLERANCE[np.complex128], "here")
     assert tally.failures
+    # The covariance allowance is the problem's own sensitivity: none when the perturbed binds agree.
+    tally = fc.Tally()
+    z = np.array([0.5 + 0.5j])
+    fc._covariance(tally, ("x", "complex128"), "here", 1e-8, 1e-9, lambda c, w: z, z, z, z, 1.0, 1e-16)
+    assert ("x", "complex128", "covariance") in tally.failures
+    fc._covariance(tally, ("y", "complex128"), "there", 1e-8, 1e-9, lambda c, w: z + 1e-8, z, z, z, 1.0, 1e-16)
+    assert ("y", "complex128", "covariance") not in tally.failures
+    fc._covariance(tally, ("w", "complex128"), "far", 2e-7, 1e-9, lambda c, w: z + 1e-6, z, z, z, 1.0, 1e-16)
+    assert ("w", "complex128", "covariance") in tally.failures  # never above the cap
     cage = np.array([0, 1, 1 + 1j, 1j])
     assert fc.certified_simple(cage) and not fc.certified_simple(np.array([0, 1, 1j, 1 + 1j]))

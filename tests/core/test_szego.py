@@ -13,9 +13,10 @@ RNG = np.random.default_rng(7)
 
 def boundary_misfit(cage, u, target, samples_per_edge=40):
     """Arc-length integral of |g - f|^2 by a fine quadrature independent of the solve's."""
-    samples = boundary_samples(make_cage(cage), samples_per_edge)
+    inside = make_cage(cage)
+    samples = boundary_samples(inside, samples_per_edge)
     g = cauchy_green(cage, samples.points) @ u
-    f = samples.H @ target
+    f = inside.to_caller(samples.H) @ target  # H's columns are the internal vertices
     return float(np.sum(samples.weights * np.abs(g - f) ** 2))
 
 
