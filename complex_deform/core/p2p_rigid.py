@@ -67,7 +67,8 @@ CERTIFY_SAFETY = 1.001
 # after this many partial checks the references are renewed by one.
 OPEN_FRACTION = 0.25
 MAX_REFERENCES = 8
-FOLD_MESSAGE = "could not reach this pose without folding; kept the nearest fold-free shape"
+FOLD_MESSAGE = ("could not reach this pose without folding; kept the nearest fold-free shape "
+                "(move the controls back, or raise Smoothness)")
 PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
           "derivative_weight", "tolerance", "max_iterations")
 
