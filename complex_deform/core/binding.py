@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cauchy_green_coordinates as cg
+from . import compressed as compression
 from . import methods, p2p, szego
 from .errors import InputError
 from .harmonic_coordinates import harmonic
@@ -54,6 +55,13 @@ class Deformer:
     ``matrix @ (targets - c) + row_sum * c``, equal in exact arithmetic,
     but a float32 matrix then keeps its digits however far from the origin
     the cage sits; the result is complex128.
+
+    ``compressed`` (set at bind for the large dense cage methods, see
+    ``core.compressed``) stands in for ``matrix`` in the full product: within
+    ``compressed.tolerance`` per row in l1, it reads several times fewer
+    bytes.  ``matrix`` stays (the live deformer adds its columns on small
+    edits).  It is not an ``__init__`` field, so ``dataclasses.replace`` with
+    a new matrix drops it rather than keep a stale one.
     """
 
     method: str
@@ -64,6 +72,7 @@ class Deformer:
     rest_derivatives: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     bind_seconds: float = 0.0
     row_sum: float | None = None
+    compressed: compression.CompressedMatrix | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_points(self) -> int:
@@ -76,6 +85,7 @@ class Deformer:
     @property
     def nbytes(self) -> int:
         extra = 0 if self.offset is None else self.offset.nbytes
+        extra += 0 if self.compressed is None else self.compressed.nbytes
         return self.matrix.nbytes + extra
 
     def _check_targets(self, targets, count, name):
@@ -112,10 +122,16 @@ class Deformer:
             values = values.copy()
             values[:self.n_targets] -= centre
         if np.iscomplexobj(self.matrix):
-            result = (self.matrix @ values.astype(self.matrix.dtype)).astype(np.complex128)
+            if self.compressed is not None:
+                result = self.compressed.matvec(values)
+            else:
+                result = (self.matrix @ values.astype(self.matrix.dtype)).astype(np.complex128)
         else:
             xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
-            moved = (self.matrix @ xy).astype(np.float64)
+            if self.compressed is not None:
+                moved = self.compressed.matvec(xy)
+            else:
+                moved = (self.matrix @ xy).astype(np.float64)
             result = moved[:, 0] + 1j * moved[:, 1]
         if centre:
             result += self.row_sum * centre
@@ -225,6 +241,7 @@ def bind(
     memory_limit: int = DEFAULT_MEMORY_LIMIT,
     allow_outside: bool = False,
     derivative: bool = False,
+    compress: bool = True,
     **params,
 ) -> Deformer:
     """Precompute a deformer for ``points`` inside ``cage``.
@@ -241,11 +258,18 @@ def bind(
     P2P) binds the map's complex derivative instead: ``deform(targets)``
     then returns ``g'`` at the points, whose modulus is the local scale and
     whose argument the local rotation (zero where the map folds).
+
+    ``compress`` (default on): methods that store a large dense cage matrix
+    (Cauchy–Green, Szegő, mean value; P2P Rigid's ``C``) also keep a
+    compressed copy for their frames when it pays, within
+    ``compressed.DEFAULT_TOLERANCE`` of the matrix (l1 per row); off, every
+    frame reads the dense matrix.
     """
     spec = methods.get(method)
     memory_limit = _check_memory_limit(memory_limit)
     allow_outside = _check_flag(allow_outside, "allow_outside")
     derivative = _check_flag(derivative, "derivative")
+    compress = _check_flag(compress, "compress")
     started = time.perf_counter()
     complex_dtype, real_dtype = _storage_dtypes(dtype)
     z = as_points(points, "points")
@@ -269,9 +293,18 @@ def bind(
     deformer = spec.build(
         cage=cage, z=z, controls=controls, complex_dtype=complex_dtype,
         real_dtype=real_dtype, memory_limit=memory_limit, allow_outside=allow_outside,
-        derivative=derivative, params=params,
+        derivative=derivative, compress=compress, params=params,
     )
     deformer.bind_seconds = time.perf_counter() - started
+    return deformer
+
+
+def _compressed(deformer: Deformer, z: np.ndarray, compress: bool, memory_limit: int) -> Deformer:
+    """``deformer`` with a compressed copy of its matrix for the frames, where asked and it pays
+    (and fits in what the memory limit leaves)."""
+    if compress:
+        deformer.compressed = compression.compress(deformer.matrix, z,
+                                                   max_bytes=memory_limit - deformer.nbytes)
     return deformer
 
 
@@ -281,15 +314,19 @@ def _points_scale(controls: np.ndarray, z: np.ndarray) -> float:
     return polygon_scale(everything) if everything.size else 1.0
 
 
-def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
+def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params,
+                       compress=False, **_):
     no_params("cauchy_green", params)
     check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
-    return Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
+    deformer = Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
+    # Not the derivative: its rows scale as 1 / length, so an absolute l1 tolerance would mean
+    # something different for every cage (and the overlay is not the frame's hot path).
+    return _compressed(deformer, z, compress and not derivative, memory_limit)
 
 
-def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
+def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivative, params, compress=False, **_):
 
     no_params("szego", params, ("samples_per_edge",))
     check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Szegő")
@@ -298,7 +335,8 @@ def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivati
     M = szego.szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
     _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
-    return Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
+    deformer = Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
+    return _compressed(deformer, z, compress and not derivative, memory_limit)
 
 
 def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative, params, **_):
@@ -351,7 +389,7 @@ def _bind_mls(kind):
 
 
 def _bind_real(name):
-    def build(*, cage, z, real_dtype, memory_limit, allow_outside, params, **_):
+    def build(*, cage, z, real_dtype, memory_limit, allow_outside, params, compress=False, **_):
         # The baselines compute in float64; a float32 store is a second copy.
         itemsize = 8 if real_dtype.itemsize == 8 else 8 + real_dtype.itemsize
         # Checked before anything that costs m x n work (the inside test does).  Mean
@@ -367,7 +405,10 @@ def _bind_real(name):
             no_params(name, params, ("resolution",))
             weights = harmonic(cage, z, memory_limit=memory_limit - z.size * cage.n * itemsize, **params)
         # The baselines return caller order already (they take the Cage).
-        return Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices), row_sum=1.0)
+        deformer = Deformer(name, weights.astype(real_dtype, copy=False), cage.to_caller(cage.vertices), row_sum=1.0)
+        # Harmonic coordinates are interpolated from a grid (piecewise bilinear, not low-rank
+        # at the cell scale): not compressed.
+        return _compressed(deformer, z, compress and name == "mean_value", memory_limit)
 
     return build
 

@@ -6,9 +6,10 @@ overlay.  Adding a method is one core module with its builder, one
 ``register(MethodSpec(...))`` and its tests; nothing in ``blender/`` changes.
 
 A builder is called as ``build(cage=, z=, controls=, complex_dtype=,
-real_dtype=, memory_limit=, allow_outside=, derivative=, params=)`` with
+real_dtype=, memory_limit=, allow_outside=, derivative=, compress=, params=)`` with
 checked inputs (``cage`` a ``geometry.Cage`` or None, ``controls`` complex
-or None) and returns a ``binding.Deformer``.
+or None) and returns a ``binding.Deformer``; ``compress`` says whether it may
+also keep a compressed copy of a large matrix for the frames (``core.compressed``).
 """
 
 from __future__ import annotations

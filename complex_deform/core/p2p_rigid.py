@@ -25,7 +25,8 @@ reduced system; a frame iterates local and global steps on ``S`` samples
 (products of ``S x 2n`` matrices), warm-started from the previous frame,
 until the energy changes by less than ``tolerance`` relative, then evaluates
 the mesh positions with two complex64 products by ``C`` (``Phi'``, ``Psi'`` at
-the mesh only when asked: ``singular_values``, ``derivative=True``).
+the mesh only when asked: ``singular_values``, ``derivative=True``); with
+``compress_positions`` those two read ``core.compressed``'s form of ``C``.
 
 Fold-free: ``|Psi'| <= MAX_DILATATION |Phi'|`` holds at every mesh vertex.
 Each frame bounds, per vertex, how far ``Phi'`` and ``Psi'`` can have moved
@@ -43,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import compressed as compression
 from . import methods
 from ._shared import check_memory, map_chunks, no_params, positive_number
 from .binding import EXACT_PINS, SMOOTHNESS, CallableDeformer
@@ -302,6 +304,8 @@ class RigidP2P:
         self._row_norms = CERTIFY_SAFETY * np.linalg.norm(self._mesh[1][self._checked], axis=1).astype(float)
         self.samples, self.areas = interior_samples(cage, count) if controls.size else (np.zeros(0, complex),) * 2
         self.ops = None
+        self._compressed = None  # C in fewer bytes for the positions (compress_positions)
+        self._row_sums = None  # C 1 where it is not 1 (points outside the cage)
         if controls.size:
             self.ops = reduced_operators(cage, controls, self.index, self.samples, self.areas, self.rigidity,
                                          smoothness, samples_per_edge, derivative_weight, bool(exact))
@@ -309,7 +313,23 @@ class RigidP2P:
 
     @property
     def nbytes(self) -> int:
-        return int(self._mesh.nbytes + (self.ops.nbytes if self.ops is not None else 0))
+        extra = 0 if self._compressed is None else self._compressed.nbytes
+        extra += 0 if self._row_sums is None else self._row_sums.nbytes
+        return int(self._mesh.nbytes + (self.ops.nbytes if self.ops is not None else 0) + extra)
+
+    def compress_positions(self, max_bytes=None) -> bool:
+        """Evaluate the frames' positions with a compressed ``C`` (``core.compressed``) when that
+        pays; the derivative rows ``C'`` of the fold check stay dense.  Returns whether it did."""
+        C = self._mesh[0]
+        self._compressed = compression.compress(C, self.z, max_bytes=max_bytes)
+        self._row_sums = None
+        if self._compressed is not None:
+            # The positions are taken relative to the mean of u (as Deformer.product): C 1 = 1
+            # inside the cage, 0 outside it (allow_outside), so the rows' own sums are kept there.
+            sums = C.sum(axis=1, dtype=np.complex128)
+            if np.abs(sums - 1).max(initial=0.0) > self._compressed.tolerance:
+                self._row_sums = sums
+        return self._compressed is not None
 
     def _reset_state(self):
         """Back to the rest pose (the identity)."""
@@ -500,16 +520,30 @@ class RigidP2P:
         if step < 1.0:
             phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
         if step > 0.0:  # (at 0 the shape is the last one: nothing to evaluate)
-            u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
-            C = self._mesh[0]
-            # Two matrix-vector products: BLAS runs them faster than one product by two columns,
-            # or than the same work as real products on C viewed as floats (measured).
-            self._positions = (C @ u).astype(np.complex128) + np.conj(C @ v)
+            self._positions = self._evaluate_positions(x)
         self._x, self._phi_samples = x, phi_samples
         self._targets = self._targets + step * (t[:targets.size] - self._targets)
         self._t, self._shift = t, shift
         self.status = FrameStatus(len(energies), energies, converged, step, FOLD_MESSAGE if step < 1.0 else "")
         return self._positions
+
+    def _evaluate_positions(self, x):
+        """``C u + conj(C v)`` at the mesh points for the state ``x``."""
+        n = self.cage.n
+        if self._compressed is None:
+            u, v = x[:n].astype(self.dtype), np.conj(x[n:]).astype(self.dtype)
+            C = self._mesh[0]
+            # Two matrix-vector products: BLAS runs them faster than one product by two columns,
+            # or than the same work as real products on C viewed as floats (measured).
+            return (C @ u).astype(np.complex128) + np.conj(C @ v)
+        # Relative to the coefficients' means, where the compressed form's bound holds
+        # (a point moves by at most tolerance * max |u - mean u|).
+        u, v = x[:n], np.conj(x[n:])
+        cu, cv = u.mean(), v.mean()
+        sums = 1.0 if self._row_sums is None else self._row_sums
+        phi = self._compressed.matvec(u - cu) + cu * sums
+        psi = self._compressed.matvec(v - cv) + cv * sums
+        return phi + np.conj(psi)
 
     def coefficients(self):
         """``(u, v)`` of the last frame, internal order: ``f = C u + conj(C v)``."""
@@ -569,11 +603,13 @@ class RigidDeformer(CallableDeformer):
 
 
 def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, derivative,
-                   params, **_):
+                   params, compress=False, **_):
     """The ``bind`` builder for ``"p2p_rigid"``."""
     no_params("p2p_rigid", params, PARAMS)
     check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
     engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, **params)
+    if compress and controls.size:  # (no controls: the identity, no products at all)
+        engine.compress_positions(max_bytes=memory_limit - engine.nbytes)
     q = engine.index.size
     return RigidDeformer(
         "p2p_rigid", np.zeros((z.size, 0), complex_dtype), controls, n_derivatives=q,

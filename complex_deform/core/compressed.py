@@ -1,0 +1,372 @@
+"""A bound coordinate matrix in fewer bytes: low-rank blocks over a spatial tree of the points.
+
+A frame of a cage method is one product of the bound ``m x n`` matrix with
+the targets, and it is memory-bound: at the paper's size (12321 points, a
+272-point cage) it reads 26.8 MB of complex64 for 6.7 M multiply-adds.
+Row ``i`` of the matrix is the coordinate functions at point ``z_i``; they
+are analytic inside the cage (Cauchy–Green and Szegő are holomorphic, mean
+value real-analytic), singular only at the cage.  So the block of rows of a
+small cluster of points is numerically low-rank: the rows are smooth
+functions of ``z`` over the cluster, and a few terms of their expansion
+about it reproduce them.  The rank grows only like the log of the accuracy
+over the log of (distance to the nearest cage vertex / cluster radius), so
+even clusters that touch the boundary stay far below ``n`` (measured on
+the lady cage at 256 points per cluster: ranks 10-40 of 272).
+
+Layout.  The points are split by a k-d tree (median cuts across the longer
+side) into leaves of about ``LEAF_POINTS``.  Each leaf's block is stored as
+``U V`` (``V`` with orthonormal rows, ``r x n``; ``U``, ``m_leaf x r``) or,
+where that saves too little, dense.  A product is then a handful of NumPy
+calls, whatever the number of leaves: one product by every ``V`` stacked
+(``sum r x n``), one batched product per group of leaves of similar rank
+(their ``U`` padded with zero columns to the group's largest rank; at most
+``MAX_GROUPS`` groups, cut to waste the fewest padded bytes), one product
+by the dense rows, and scatters of the results back to the points' order.
+
+Accuracy.  For every row ``i``, ``||C_i - C~_i||_1 <= tolerance`` (by
+default 1e-6), checked exactly at compression on the stored (rounded)
+factors against the given matrix, so for targets ``f`` with their mean
+``c`` removed a point moves by at most ``tolerance * max |f - c|``.  Rows
+summing to 1 and ``C @ cage = z`` are kept to the same tolerance (both are
+products with a vector).  The factors are stored in the matrix's own dtype:
+complex64 factors do hold the bound (the factor ``U`` is refitted to the
+rounded ``V`` so only ``U``'s own rounding is left, measured about 2e-7 on
+rows next to the cage; see the tests for the measured row errors).
+
+Cost.  Per batch of leaves (in float64): a Gaussian sketch of the block's
+row space (``Om @ block``, ``k = SKETCH`` rows), its orthonormal basis, the
+block in that basis, the basis re-ordered by the SVD of a ``k x k``
+triangle, the rank from a bound (below), the refit and the exact check:
+about four passes of ``m x n x k`` multiply-adds over the matrix.  Leaves
+whose rank the sketch cannot reach are sketched again, wider, if that can
+still pay; otherwise they stay dense.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InputError
+
+DEFAULT_TOLERANCE = 1e-6
+# Below this many entries the dense product is fast already (its matrix sits in cache); not compressed.
+MIN_ENTRIES = 1 << 19
+# A compressed form is kept only if it reads at least this many times fewer bytes than the dense one.
+MIN_SAVING = 1.5
+# Points per leaf: the rank grows slowly with the leaf's size while the stacked V (r x n per leaf)
+# shrinks with fewer leaves; 256 minimised the bytes on the lady cage (128: 10 % more, 512: 2 %
+# more, and each leaf's SVD costs the same).
+LEAF_POINTS = 256
+# Rows of the first sketch, and the margin of sketched rows a rank must leave unused to be trusted.
+SKETCH = 48
+OVERSAMPLE = 6
+# Groups of leaves by rank in the product: each is one batched call; four cut the padding to a few %.
+MAX_GROUPS = 4
+# The share of the tolerance the truncation may use; the rest is for rounding the factors.
+TRUNCATION_SHARE = 0.5
+# Entries of one batch of leaf blocks in float64 (32 MB complex): bounds the working memory.
+WORK_ENTRIES = 1 << 21
+# A leaf is factored only if its factors take at most this share of its dense bytes.
+LEAF_SAVING = 0.8
+_SEED = 20090401
+
+
+class CompressedMatrix:
+    """``C~``, within ``tolerance`` (l1 per row) of the matrix it was built from; see the module.
+
+    ``matvec(x)`` is ``C~ @ x`` for ``x`` of shape ``(n,)`` or ``(n, k)``, computed in the
+    storage dtype like the dense product, returned widened (complex128 or float64).
+    """
+
+    def __init__(self, shape, dtype, tolerance, V, groups, dense_rows, dense, max_error, ranks):
+        self.shape = shape
+        self.dtype = np.dtype(dtype)
+        self.tolerance = tolerance
+        self._V = V
+        self._groups = groups  # (take (L, r) into V's rows, U (L, leaf, r), rows (L * leaf,) into the result)
+        self._dense_rows = dense_rows
+        self._dense = dense
+        self.max_error = max_error  # the largest l1 row error measured at compression
+        self.ranks = ranks  # per compressed leaf (diagnostics)
+
+    @property
+    def nbytes(self) -> int:
+        arrays = [self._V, self._dense_rows, self._dense]
+        for group in self._groups:
+            arrays.extend(group)
+        return int(sum(a.nbytes for a in arrays))
+
+    @property
+    def wide_dtype(self):
+        return np.complex128 if self.dtype.kind == "c" else np.float64
+
+    def matvec(self, x) -> np.ndarray:
+        x = np.asarray(x)
+        m, n = self.shape
+        if x.ndim not in (1, 2) or x.shape[0] != n:
+            raise InputError(f"matvec: expected {n} rows, got an array of shape {x.shape}")
+        if x.ndim == 1:
+            return self._vector(x.astype(self.dtype, copy=False))
+        # Column by column: BLAS's matrix-vector products beat its products by two columns (measured
+        # 2 x 0.2 ms against 0.5 ms on the lady cage), and the second pass finds the factors in cache.
+        columns = np.ascontiguousarray(x.T, dtype=self.dtype)
+        out = np.empty((m, x.shape[1]), dtype=self.wide_dtype)
+        for j, column in enumerate(columns):
+            out[:, j] = self._vector(column)
+        return out
+
+    def _vector(self, x: np.ndarray) -> np.ndarray:
+        m = self.shape[0]
+        w = self._V @ x
+        # One slot past the end takes the leaves' padded rows (thrown away).
+        out = np.empty(m + 1, dtype=self.wide_dtype)
+        for take, U, rows in self._groups:
+            out[rows] = (U @ w[take][..., None]).ravel()
+        if self._dense_rows.size:
+            out[self._dense_rows] = self._dense @ x
+        return out[:m]
+
+    __matmul__ = matvec
+
+    def todense(self) -> np.ndarray:
+        """``C~`` as an ``m x n`` array in the wide dtype (exact products of the stored factors)."""
+        m, n = self.shape
+        out = np.zeros((m + 1, n), dtype=self.wide_dtype)
+        wide = self._V.astype(self.wide_dtype)
+        for take, U, rows in self._groups:
+            out[rows] = (U.astype(self.wide_dtype) @ wide[take]).reshape(rows.size, n)
+        out[self._dense_rows] = self._dense
+        return out[:m]
+
+
+def row_errors(approximation, matrix) -> np.ndarray:
+    """The l1 norm of each row of ``matrix - approximation.todense()`` (in float64)."""
+    wide = np.complex128 if np.iscomplexobj(matrix) else np.float64
+    return np.abs(np.asarray(matrix, dtype=wide) - approximation.todense()).sum(axis=1)
+
+
+def compress(matrix, points, tolerance=DEFAULT_TOLERANCE, *, max_bytes=None,
+             leaf_points=LEAF_POINTS) -> CompressedMatrix | None:
+    """``matrix`` (``m x n``, rows for ``points``) compressed to ``tolerance``, or None if that does
+    not pay: fewer than ``MIN_ENTRIES`` entries, a saving below ``MIN_SAVING`` in bytes, or more
+    than ``max_bytes`` stored."""
+    matrix = np.asarray(matrix)
+    if matrix.ndim != 2 or matrix.dtype not in (np.float32, np.float64, np.complex64, np.complex128):
+        raise InputError(f"compress: expected a 2-D float or complex matrix, got {matrix.dtype} {matrix.shape}")
+    z = np.asarray(points)
+    if z.ndim == 2 and z.shape[1:] == (2,) and not np.iscomplexobj(z):
+        z = z[:, 0] + 1j * z[:, 1]
+    if z.ndim != 1 or z.size != matrix.shape[0] or z.dtype.kind not in "iufc":
+        raise InputError(f"compress: expected {matrix.shape[0]} points (one per row), got shape {z.shape}")
+    if not np.isfinite(z).all():
+        raise InputError("compress: points must be finite")
+    try:
+        tolerance = float(tolerance)
+    except (TypeError, ValueError):
+        raise InputError(f"compress: tolerance must be a number, got {tolerance!r}") from None
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise InputError(f"compress: tolerance must be a finite number > 0, got {tolerance!r}")
+    m, n = matrix.shape
+    if m * n < MIN_ENTRIES:
+        return None
+    leaf_points = max(1, int(leaf_points))
+    perm, starts = _leaves(z.astype(np.complex128), -(-m // leaf_points))
+    sizes = np.diff(starts)
+    size = int(sizes.max())
+    complex_ = matrix.dtype.kind == "c"
+    work = np.complex128 if complex_ else np.float64
+    rng = np.random.default_rng(_SEED)
+
+    count = sizes.size
+    ranks = np.full(count, -1)
+    factors = [None] * count  # (U, V) per factored leaf, storage dtype
+    errors = np.zeros(count)
+    step = max(1, WORK_ENTRIES // (size * n))
+    for first in range(0, count, step):
+        batch = np.arange(first, min(first + step, count))
+        blocks = _blocks(matrix, perm, starts, batch, size, work)
+        done = _factor_leaves(blocks, sizes[batch], tolerance, matrix.dtype, rng)
+        for leaf, (rank, U, V, error) in zip(batch, done):
+            if rank >= 0:
+                ranks[leaf], factors[leaf], errors[leaf] = rank, (U, V), error
+
+    compressed = _assemble(matrix, perm, starts, size, ranks, factors, errors, tolerance)
+    dense_bytes = matrix.nbytes
+    if compressed.nbytes * MIN_SAVING > dense_bytes:
+        return None
+    if max_bytes is not None and compressed.nbytes > max_bytes:
+        return None
+    return compressed
+
+
+def _leaves(z: np.ndarray, count: int):
+    """A k-d tree of ``count`` leaves of near-equal size: the permutation of the points that
+    lists them leaf by leaf (in tree order, so neighbours in it are neighbours in space), and
+    where each leaf starts."""
+    leaves = []
+    stack = [(np.arange(z.size), max(1, min(count, z.size)))]
+    while stack:
+        index, parts = stack.pop()
+        if parts == 1:
+            leaves.append(index)
+            continue
+        p = z[index]
+        key = p.real if np.ptp(p.real) >= np.ptp(p.imag) else p.imag
+        left = parts // 2
+        cut = index.size * left // parts
+        split = np.argpartition(key, cut)
+        stack.append((index[split[cut:]], parts - left))
+        stack.append((index[split[:cut]], left))
+    starts = np.concatenate([[0], np.cumsum([leaf.size for leaf in leaves])])
+    return np.concatenate(leaves), starts
+
+
+def _blocks(matrix, perm, starts, batch, size, work):
+    """The leaves' rows as ``(len(batch), size, n)`` in ``work`` precision, padded with zero rows."""
+    out = np.zeros((batch.size, size, matrix.shape[1]), dtype=work)
+    for j, leaf in enumerate(batch):
+        rows = perm[starts[leaf]:starts[leaf + 1]]
+        out[j, :rows.size] = matrix[rows]
+    return out
+
+
+def _hermitian(a):
+    return np.conj(np.swapaxes(a, -1, -2))
+
+
+def _factor_leaves(blocks, sizes, tolerance, storage, rng):
+    """Factor a batch of leaf blocks: per leaf ``(rank, U, V, max l1 row error)``, rank -1 if
+    it stays dense."""
+    G, size, n = blocks.shape
+    finite = np.isfinite(blocks).all(axis=(1, 2))
+    blocks[~finite] = 0  # (kept dense; NaN would poison the batched LAPACK calls)
+    result = [(-1, None, None, 0.0)] * G
+    # Factoring pays only below this rank (the padding of a group aside).
+    useful = np.floor(LEAF_SAVING * sizes * n / (sizes + n)).astype(int)
+    todo = np.flatnonzero(finite & (useful >= 1))
+    k = min(SKETCH, n, size)
+    while todo.size:
+        ranks, U, V = _sketched(blocks[todo], k, tolerance, rng)
+        # A rank within OVERSAMPLE of the sketch's width may miss what the sketch did not see.
+        trusted = (ranks <= k - OVERSAMPLE) | (k == min(n, size))
+        ok = trusted & (ranks <= useful[todo])
+        for j in np.flatnonzero(ok):
+            leaf = todo[j]
+            factored = _fit(blocks[leaf], V[j, :ranks[j]], tolerance, storage)
+            if factored is None and ranks[j] < k:  # the rounding took more than its share: one more try
+                factored = _fit(blocks[leaf], V[j, :min(k, ranks[j] + 4)], tolerance, storage)
+            if factored is not None and factored[0].shape[1] <= useful[leaf]:
+                result[leaf] = (factored[0].shape[1], *factored)
+        wider = min(n, size, 2 * k)
+        # Sketch again, wider, only the leaves the sketch was too narrow for and where a rank
+        # that the wider sketch can trust would still pay.
+        again = todo[~trusted & (useful[todo] > k - OVERSAMPLE)]
+        if wider == k or not again.size:
+            break
+        todo, k = again, wider
+    return result
+
+
+def _sketched(blocks, k, tolerance, rng):
+    """Per block: an orthonormal row basis ``V`` (``k x n``) ordered by importance, ``U = block V^H``,
+    and the least rank whose truncation bound is within ``TRUNCATION_SHARE * tolerance``.
+
+    The bound is the triangle inequality over the dropped rank-1 terms: row ``i`` of
+    ``block - U[:, :r] V[:r]`` has l1 norm at most ``sum_{j >= r} |U_ij| ||V_j||_1`` (plus what
+    the sketch missed, which the exact check after rounding sees).  It is tight to a few per
+    cent because the terms fall off geometrically.
+    """
+    G, size, n = blocks.shape
+    if np.iscomplexobj(blocks):
+        sketch = rng.standard_normal((k, size)) + 1j * rng.standard_normal((k, size))
+    else:
+        sketch = rng.standard_normal((k, size))
+    Q = np.linalg.qr(_hermitian(sketch @ blocks))[0]  # (G, n, k): the sketched row space
+    U0 = blocks @ Q
+    # Ordered by the SVD of U0 = P S Gh, through its k x k triangle (its right factor is U0's).
+    _, s, Gh = np.linalg.svd(np.linalg.qr(U0, mode="r"))
+    V = Gh @ _hermitian(Q)
+    U = U0 @ _hermitian(Gh)
+    terms = np.abs(U) * np.abs(V).sum(axis=2)[:, None, :]
+    tails = np.cumsum(terms[:, :, ::-1], axis=2)[:, :, ::-1].max(axis=1)  # (G, k): bound for rank j
+    within = np.concatenate([tails, np.zeros((G, 1))], axis=1) <= TRUNCATION_SHARE * tolerance
+    # At least rank 1: a zero block is no use to anyone, and its leaf would need a special case.
+    return np.maximum(np.argmax(within, axis=1), 1), U, V
+
+
+def _fit(block, V, tolerance, storage):
+    """``(U, V, error)`` in ``storage``: ``V`` rounded, then ``U`` refitted to the rounded ``V``
+    by least squares (so that ``V``'s rounding costs nothing), rounded, and the exact l1 row
+    error of the stored factors measured; None if it exceeds ``tolerance``."""
+    Vs = V.astype(storage)
+    Vw = Vs.astype(block.dtype)
+    U = np.linalg.solve(Vw @ _hermitian(Vw), Vw @ _hermitian(block)).conj().T if V.shape[0] else \
+        np.zeros((block.shape[0], 0), block.dtype)
+    Us = U.astype(storage)
+    error = float(np.abs(block - Us.astype(block.dtype) @ Vw).sum(axis=1).max(initial=0.0))
+    if not error <= tolerance:
+        return None
+    return Us, Vs, error
+
+
+def _groups_by_rank(ranks: np.ndarray, most: int) -> list:
+    """The largest rank of each group when the leaves, sorted by rank, are cut into at most
+    ``most`` groups so that ``U``'s padded bytes (each leaf padded to its group's largest rank)
+    are least: a dynamic programme over the distinct ranks."""
+    values, counts = np.unique(ranks, return_counts=True)
+    below = np.cumsum(counts)  # leaves with rank <= values[j]
+    d = values.size
+    cost = below * values  # one group up to values[j]
+    cuts = [[j] for j in range(d)]
+    best_cost, best_cuts = cost[-1], cuts[-1]
+    for _ in range(1, most):
+        new_cost, new_cuts = cost.copy(), [c[:] for c in cuts]
+        for j in range(1, d):
+            options = cost[:j] + (below[j] - below[:j]) * values[j]
+            i = int(np.argmin(options))
+            if options[i] < new_cost[j]:
+                new_cost[j], new_cuts[j] = options[i], cuts[i] + [j]
+        cost, cuts = new_cost, new_cuts
+        if cost[-1] < best_cost:
+            best_cost, best_cuts = cost[-1], cuts[-1]
+    return [int(values[j]) for j in best_cuts]
+
+
+def _assemble(matrix, perm, starts, size, ranks, factors, errors, tolerance):
+    m, n = matrix.shape
+    storage = matrix.dtype
+    factored = np.flatnonzero(ranks > 0)
+    dense_leaves = np.flatnonzero(ranks <= 0)
+    dense_rows = np.concatenate([perm[starts[l]:starts[l + 1]] for l in dense_leaves]) if dense_leaves.size \
+        else np.zeros(0, np.intp)
+    dense = matrix[dense_rows]
+    groups = []
+    V_parts = []
+    offset = 0
+    if factored.size:
+        edges = _groups_by_rank(ranks[factored], MAX_GROUPS)
+        lower = 0
+        for top in edges:
+            members = factored[(ranks[factored] > lower) & (ranks[factored] <= top)]
+            lower = top
+            if not members.size:
+                continue
+            U = np.zeros((members.size, size, top), storage)
+            take = np.zeros((members.size, top), np.intp)
+            rows = np.full((members.size, size), m, np.intp)
+            for j, leaf in enumerate(members):
+                Uj, Vj = factors[leaf]
+                r = Vj.shape[0]
+                count = starts[leaf + 1] - starts[leaf]
+                U[j, :count, :r] = Uj[:count]
+                take[j, :r] = np.arange(offset, offset + r)
+                take[j, r:] = offset  # any row of V: its column of U is zero
+                rows[j, :count] = perm[starts[leaf]:starts[leaf + 1]]
+                V_parts.append(Vj)
+                offset += r
+            groups.append((take, U, rows.ravel()))
+    V = np.concatenate(V_parts) if V_parts else np.zeros((0, n), storage)
+    max_error = float(errors.max(initial=0.0))
+    return CompressedMatrix((m, n), storage, tolerance, np.ascontiguousarray(V), groups,
+                            dense_rows.astype(np.intp), np.ascontiguousarray(dense), max_error,
+                            ranks[factored])
