@@ -58,14 +58,14 @@ MIN_SAVING = 1.5
 # more, and each leaf's SVD costs the same).
 LEAF_POINTS = 256
 # Rows of the first sketch, and the margin of sketched rows a rank must leave unused to be trusted.
-SKETCH = 48
+SKETCH = 32
 OVERSAMPLE = 6
 # Groups of leaves by rank in the product: each is one batched call; four cut the padding to a few %.
 MAX_GROUPS = 4
 # The share of the tolerance the truncation may use; the rest is for rounding the factors.
 TRUNCATION_SHARE = 0.5
 # Entries of one batch of leaf blocks in float64 (32 MB complex): bounds the working memory.
-WORK_ENTRIES = 1 << 21
+WORK_ENTRIES = 1 << 20
 # A leaf is factored only if its factors take at most this share of its dense bytes.
 LEAF_SAVING = 0.8
 _SEED = 20090401
@@ -182,9 +182,10 @@ def compress(matrix, points, tolerance=DEFAULT_TOLERANCE, *, max_bytes=None,
     factors = [None] * count  # (U, V) per factored leaf, storage dtype
     errors = np.zeros(count)
     step = max(1, WORK_ENTRIES // (size * n))
+    buffer = np.empty((min(step, count), size, n), dtype=work)  # reused: fresh pages cost faults
     for first in range(0, count, step):
         batch = np.arange(first, min(first + step, count))
-        blocks = _blocks(matrix, perm, starts, batch, size, work)
+        blocks = _blocks(matrix, perm, starts, batch, buffer)
         done = _factor_leaves(blocks, sizes[batch], tolerance, matrix.dtype, rng)
         for leaf, (rank, U, V, error) in zip(batch, done):
             if rank >= 0:
@@ -221,12 +222,13 @@ def _leaves(z: np.ndarray, count: int):
     return np.concatenate(leaves), starts
 
 
-def _blocks(matrix, perm, starts, batch, size, work):
-    """The leaves' rows as ``(len(batch), size, n)`` in ``work`` precision, padded with zero rows."""
-    out = np.zeros((batch.size, size, matrix.shape[1]), dtype=work)
+def _blocks(matrix, perm, starts, batch, buffer):
+    """The leaves' rows as ``(len(batch), size, n)`` in ``buffer``'s precision, padded with zero rows."""
+    out = buffer[:batch.size]
     for j, leaf in enumerate(batch):
         rows = perm[starts[leaf]:starts[leaf + 1]]
         out[j, :rows.size] = matrix[rows]
+        out[j, rows.size:] = 0
     return out
 
 
@@ -252,9 +254,11 @@ def _factor_leaves(blocks, sizes, tolerance, storage, rng):
         ok = trusted & (ranks <= useful[todo])
         for j in np.flatnonzero(ok):
             leaf = todo[j]
-            factored = _fit(blocks[leaf], V[j, :ranks[j]], tolerance, storage)
-            if factored is None and ranks[j] < k:  # the rounding took more than its share: one more try
-                factored = _fit(blocks[leaf], V[j, :min(k, ranks[j] + 4)], tolerance, storage)
+            r = ranks[j]
+            factored = _fit(blocks[leaf], U[j, :, :r], V[j, :r], tolerance, storage)
+            if factored is None and r < k:  # the rounding took more than its share: one more try
+                r = min(k, r + 4)
+                factored = _fit(blocks[leaf], U[j, :, :r], V[j, :r], tolerance, storage)
             if factored is not None and factored[0].shape[1] <= useful[leaf]:
                 result[leaf] = (factored[0].shape[1], *factored)
         wider = min(n, size, 2 * k)
@@ -294,14 +298,20 @@ def _sketched(blocks, k, tolerance, rng):
     return np.maximum(np.argmax(within, axis=1), 1), U, V
 
 
-def _fit(block, V, tolerance, storage):
-    """``(U, V, error)`` in ``storage``: ``V`` rounded, then ``U`` refitted to the rounded ``V``
-    by least squares (so that ``V``'s rounding costs nothing), rounded, and the exact l1 row
-    error of the stored factors measured; None if it exceeds ``tolerance``."""
+def _fit(block, U, V, tolerance, storage):
+    """``(U, V, error)`` in ``storage``, or None if the error exceeds ``tolerance``: ``V`` rounded,
+    ``U`` refitted to the rounded ``V`` and rounded, and ``error`` the exact largest l1 row error
+    of the stored factors.
+
+    The refit is the least-squares ``U`` for the rounded ``V``, so that only ``U``'s rounding is
+    left (with ``U`` = ``block V^H`` unrefitted, ``V``'s rounding doubled the error).  As the
+    truncation residual ``E`` is orthogonal to ``V``'s rows, ``block Vs^H = U (V Vs^H) + E (Vs - V)^H``
+    and the last term is ``tolerance * eps`` small: the refit costs ``r x r`` work, not a pass.
+    """
     Vs = V.astype(storage)
     Vw = Vs.astype(block.dtype)
-    U = np.linalg.solve(Vw @ _hermitian(Vw), Vw @ _hermitian(block)).conj().T if V.shape[0] else \
-        np.zeros((block.shape[0], 0), block.dtype)
+    if V.shape[0]:
+        U = U @ np.linalg.solve(Vw @ _hermitian(Vw), Vw @ _hermitian(V)).conj().T
     Us = U.astype(storage)
     error = float(np.abs(block - Us.astype(block.dtype) @ Vw).sum(axis=1).max(initial=0.0))
     if not error <= tolerance:
