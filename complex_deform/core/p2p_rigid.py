@@ -317,6 +317,11 @@ class RigidP2P:
         extra += 0 if self._row_sums is None else self._row_sums.nbytes
         return int(self._mesh.nbytes + (self.ops.nbytes if self.ops is not None else 0) + extra)
 
+    @property
+    def compressed(self):
+        """The compressed ``C`` the positions are evaluated with (None: the dense one)."""
+        return self._compressed
+
     def compress_positions(self, max_bytes=None) -> bool:
         """Evaluate the frames' positions with a compressed ``C`` (``core.compressed``) when that
         pays; the derivative rows ``C'`` of the fold check stay dense.  Returns whether it did."""
