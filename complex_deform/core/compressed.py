@@ -5,13 +5,16 @@ the targets, and it is memory-bound: at the paper's size (12321 points, a
 272-point cage) it reads 26.8 MB of complex64 for 6.7 M multiply-adds.
 Row ``i`` of the matrix is the coordinate functions at point ``z_i``; they
 are analytic inside the cage (Cauchy–Green and Szegő are holomorphic, mean
-value real-analytic), singular only at the cage.  So the block of rows of a
-small cluster of points is numerically low-rank: the rows are smooth
-functions of ``z`` over the cluster, and a few terms of their expansion
-about it reproduce them.  The rank grows only like the log of the accuracy
-over the log of (distance to the nearest cage vertex / cluster radius), so
-even clusters that touch the boundary stay far below ``n`` (measured on
-the lady cage at 256 points per cluster: ranks 10-40 of 272).
+value real-analytic) and singular only on it (Cauchy–Green only at the
+vertices: log branch points).  So the block of rows of a small cluster of
+points is numerically low-rank.  Away from the cage the rows are smooth
+over the cluster and a few terms of their expansion about its centre
+reproduce them (about ``log(1/tol) / log(distance / radius)`` for a
+holomorphic row); next to the cage only the columns of the few vertices
+nearby are not smooth over the cluster, and they add about their number.
+Measured at 256 points per leaf on the lady cage: ranks 10-40 of 272 for
+Cauchy–Green and Szegő, 31-57 for mean value (two real variables), 15-32
+for points packed within 1e-7 to 0.2 edge lengths of the edges.
 
 Layout.  The points are split by a k-d tree (median cuts across the longer
 side) into leaves of about ``LEAF_POINTS``.  Each leaf's block is stored as
@@ -29,17 +32,22 @@ factors against the given matrix, so for targets ``f`` with their mean
 ``c`` removed a point moves by at most ``tolerance * max |f - c|``.  Rows
 summing to 1 and ``C @ cage = z`` are kept to the same tolerance (both are
 products with a vector).  The factors are stored in the matrix's own dtype:
-complex64 factors do hold the bound (the factor ``U`` is refitted to the
-rounded ``V`` so only ``U``'s own rounding is left, measured about 2e-7 on
-rows next to the cage; see the tests for the measured row errors).
+complex64 factors do hold the bound: ``U`` is refitted to the rounded
+``V``, so only ``U``'s own rounding is left, measured to add at most 1e-7
+to a row's error; the rows' errors end at most 4.6e-7 on the test cages.
+The product itself rounds in float32 as the dense one does (measured:
+1-2e-7 of ``max |f - c|`` against the exact product of ``C~``; the dense
+product 2-9e-7 against that of ``C``).
 
 Cost.  Per batch of leaves (in float64): a Gaussian sketch of the block's
 row space (``Om @ block``, ``k = SKETCH`` rows), its orthonormal basis, the
 block in that basis, the basis re-ordered by the SVD of a ``k x k``
-triangle, the rank from a bound (below), the refit and the exact check:
-about four passes of ``m x n x k`` multiply-adds over the matrix.  Leaves
-whose rank the sketch cannot reach are sketched again, wider, if that can
-still pay; otherwise they stay dense.
+triangle, the rank from a bound (``_sketched``), the refit and the exact
+check: two passes of ``m x n x k`` multiply-adds, one of ``m x n x r`` and
+small ``k x k`` LAPACK calls per leaf (about 0.2 s at the paper's size on
+one core).  Leaves whose rank the sketch cannot reach are sketched again,
+wider, if that can still pay; otherwise they stay dense.  Why a sketch and
+not the SVD of each block: that cost 1.3 s at the paper's size.
 """
 
 from __future__ import annotations
@@ -53,18 +61,24 @@ DEFAULT_TOLERANCE = 1e-6
 MIN_ENTRIES = 1 << 19
 # A compressed form is kept only if it reads at least this many times fewer bytes than the dense one.
 MIN_SAVING = 1.5
-# Points per leaf: the rank grows slowly with the leaf's size while the stacked V (r x n per leaf)
-# shrinks with fewer leaves; 256 minimised the bytes on the lady cage (128: 10 % more, 512: 2 %
-# more, and each leaf's SVD costs the same).
+# Points per leaf: a leaf's rank grows slowly with its size, while the stacked V (r x n per leaf)
+# grows with the number of leaves; 256 gave the fewest bytes on the lady cage (128: 8 % more,
+# 512: 1-2 % more; from 192 to 512 the product time did not change beyond the noise).
 LEAF_POINTS = 256
-# Rows of the first sketch, and the margin of sketched rows a rank must leave unused to be trusted.
+# Rows of the first sketch (leaves that need more are sketched again, twice as wide), and the
+# margin of sketched rows a rank must leave unused to be trusted.  32 covers three quarters of the
+# lady cage's leaves (ranks 10-40) and every leaf of a 72-point cage; 48 for all cost as much.
 SKETCH = 32
 OVERSAMPLE = 6
-# Groups of leaves by rank in the product: each is one batched call; four cut the padding to a few %.
+# Groups of leaves by rank in the product, each one batched call.  On the lady cage four pad U by
+# 13 % (Cauchy-Green; 4 % mean value); three store 3 % more bytes in all, one 38 % more.
 MAX_GROUPS = 4
-# The share of the tolerance the truncation may use; the rest is for rounding the factors.
+# The share of the tolerance the truncation bound may use; the rest is for what the sketch missed
+# and for rounding the factors (measured: rounding to complex64 added at most 1e-7 to a row).
+# The bound is about twice the actual error, so rows end near 0.4 of the tolerance; 0.8 here
+# saved only 3 % of the bytes.
 TRUNCATION_SHARE = 0.5
-# Entries of one batch of leaf blocks in float64 (32 MB complex): bounds the working memory.
+# Entries of one batch of leaf blocks in float64 (16 MB complex): bounds the working memory.
 WORK_ENTRIES = 1 << 20
 # A leaf is factored only if its factors take at most this share of its dense bytes.
 LEAF_SAVING = 0.8
@@ -277,8 +291,9 @@ def _sketched(blocks, k, tolerance, rng):
 
     The bound is the triangle inequality over the dropped rank-1 terms: row ``i`` of
     ``block - U[:, :r] V[:r]`` has l1 norm at most ``sum_{j >= r} |U_ij| ||V_j||_1`` (plus what
-    the sketch missed, which the exact check after rounding sees).  It is tight to a few per
-    cent because the terms fall off geometrically.
+    the sketch missed, which the exact check after rounding sees).  It costs ``k`` numbers per
+    row, where the exact error for every candidate rank would cost a pass over the block each;
+    measured, the actual error at the chosen rank is 0.4-0.8 of it (a rank or so given away).
     """
     G, size, n = blocks.shape
     if np.iscomplexobj(blocks):
