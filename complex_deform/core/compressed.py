@@ -24,7 +24,8 @@ calls, whatever the number of leaves: one product by every ``V`` stacked
 (``sum r x n``), one batched product per group of leaves of similar rank
 (their ``U`` padded with zero columns to the group's largest rank; at most
 ``MAX_GROUPS`` groups, cut to waste the fewest padded bytes), one product
-by the dense rows, and scatters of the results back to the points' order.
+by the dense rows, all into one buffer in leaf order, and one gather back
+to the points' order.
 
 Accuracy.  For every row ``i``, ``||C_i - C~_i||_1 <= tolerance`` (by
 default 1e-6), checked exactly at compression on the stored (rounded)
@@ -92,20 +93,24 @@ class CompressedMatrix:
     storage dtype like the dense product, returned widened (complex128 or float64).
     """
 
-    def __init__(self, shape, dtype, tolerance, V, groups, dense_rows, dense, max_error, ranks):
+    def __init__(self, shape, dtype, tolerance, V, groups, dense, inverse, max_error, ranks):
         self.shape = shape
         self.dtype = np.dtype(dtype)
         self.tolerance = tolerance
-        self._V = V
-        self._groups = groups  # (take (L, r) into V's rows, U (L, leaf, r), rows (L * leaf,) into the result)
-        self._dense_rows = dense_rows
-        self._dense = dense
+        self._V = V  # every leaf's V, stacked
+        self._groups = groups  # per group: take (L, r), V's rows per leaf; U (L, leaf, r)
+        self._dense = dense  # the rows of the leaves kept dense
+        # The products fill one buffer in leaf order (each group's padded leaves, then the dense
+        # rows); inverse[i] is where point i's row is.  One gather back beats a scatter per
+        # group (measured 0.18 against 0.22 ms at the paper's size).
+        self._inverse = inverse
+        self._buffer_rows = sum(U.shape[0] * U.shape[1] for _, U in groups) + dense.shape[0]
         self.max_error = max_error  # the largest l1 row error measured at compression
         self.ranks = ranks  # per compressed leaf (diagnostics)
 
     @property
     def nbytes(self) -> int:
-        arrays = [self._V, self._dense_rows, self._dense]
+        arrays = [self._V, self._dense, self._inverse]
         for group in self._groups:
             arrays.extend(group)
         return int(sum(a.nbytes for a in arrays))
@@ -130,27 +135,24 @@ class CompressedMatrix:
         return out
 
     def _vector(self, x: np.ndarray) -> np.ndarray:
-        m = self.shape[0]
         w = self._V @ x
-        # One slot past the end takes the leaves' padded rows (thrown away).
-        out = np.empty(m + 1, dtype=self.wide_dtype)
-        for take, U, rows in self._groups:
-            out[rows] = (U @ w[take][..., None]).ravel()
-        if self._dense_rows.size:
-            out[self._dense_rows] = self._dense @ x
-        return out[:m]
+        buffer = np.empty(self._buffer_rows, dtype=self.dtype)
+        start = 0
+        for take, U in self._groups:
+            count, size, _ = U.shape
+            np.matmul(U, w[take][..., None], out=buffer[start:start + count * size].reshape(count, size, 1))
+            start += count * size
+        if self._dense.shape[0]:
+            np.matmul(self._dense, x, out=buffer[start:])
+        return buffer[self._inverse].astype(self.wide_dtype)
 
     __matmul__ = matvec
 
     def todense(self) -> np.ndarray:
         """``C~`` as an ``m x n`` array in the wide dtype (exact products of the stored factors)."""
-        m, n = self.shape
-        out = np.zeros((m + 1, n), dtype=self.wide_dtype)
         wide = self._V.astype(self.wide_dtype)
-        for take, U, rows in self._groups:
-            out[rows] = (U.astype(self.wide_dtype) @ wide[take]).reshape(rows.size, n)
-        out[self._dense_rows] = self._dense
-        return out[:m]
+        blocks = [(U.astype(self.wide_dtype) @ wide[take]).reshape(-1, self.shape[1]) for take, U in self._groups]
+        return np.concatenate(blocks + [self._dense.astype(self.wide_dtype)])[self._inverse]
 
 
 def row_errors(approximation, matrix) -> np.ndarray:
@@ -358,20 +360,15 @@ def _groups_by_rank(ranks: np.ndarray, most: int) -> list:
 
 
 def _assemble(matrix, perm, starts, size, ranks, factors, errors, tolerance):
+    """The ``CompressedMatrix`` of the leaves' factors (rank > 0) and dense rows (the rest)."""
     m, n = matrix.shape
     storage = matrix.dtype
     factored = np.flatnonzero(ranks > 0)
-    dense_leaves = np.flatnonzero(ranks <= 0)
-    dense_rows = np.concatenate([perm[starts[l]:starts[l + 1]] for l in dense_leaves]) if dense_leaves.size \
-        else np.zeros(0, np.intp)
-    dense = matrix[dense_rows]
-    groups = []
-    V_parts = []
+    groups, V_parts, order = [], [], []  # order: the original row of each buffer row (m: padding)
     offset = 0
     if factored.size:
-        edges = _groups_by_rank(ranks[factored], MAX_GROUPS)
         lower = 0
-        for top in edges:
+        for top in _groups_by_rank(ranks[factored], MAX_GROUPS):
             members = factored[(ranks[factored] > lower) & (ranks[factored] <= top)]
             lower = top
             if not members.size:
@@ -389,9 +386,15 @@ def _assemble(matrix, perm, starts, size, ranks, factors, errors, tolerance):
                 rows[j, :count] = perm[starts[leaf]:starts[leaf + 1]]
                 V_parts.append(Vj)
                 offset += r
-            groups.append((take, U, rows.ravel()))
+            groups.append((take, U))
+            order.append(rows.ravel())
+    dense_rows = [perm[starts[l]:starts[l + 1]] for l in np.flatnonzero(ranks <= 0)]
+    dense_rows = np.concatenate(dense_rows) if dense_rows else np.zeros(0, np.intp)
+    order.append(dense_rows)
+    order = np.concatenate(order)
+    inverse = np.empty(m + 1, np.intp)
+    inverse[order] = np.arange(order.size)
     V = np.concatenate(V_parts) if V_parts else np.zeros((0, n), storage)
-    max_error = float(errors.max(initial=0.0))
     return CompressedMatrix((m, n), storage, tolerance, np.ascontiguousarray(V), groups,
-                            dense_rows.astype(np.intp), np.ascontiguousarray(dense), max_error,
-                            ranks[factored])
+                            np.ascontiguousarray(matrix[dense_rows]), inverse[:m].copy(),
+                            float(errors.max(initial=0.0)), ranks[factored])
