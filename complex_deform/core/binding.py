@@ -301,10 +301,10 @@ def bind(
 
 def _compressed(deformer: Deformer, z: np.ndarray, compress: bool, memory_limit: int) -> Deformer:
     """``deformer`` with a compressed copy of its matrix for the frames, where asked and it pays
-    (and fits in what the memory limit leaves)."""
+    (and fits, with the compression's working memory, in what the memory limit leaves)."""
     if compress:
-        deformer.compressed = compression.compress(deformer.matrix, z,
-                                                   max_bytes=memory_limit - deformer.nbytes)
+        spare = memory_limit - deformer.nbytes - compression.work_bytes(*deformer.matrix.shape)
+        deformer.compressed = compression.compress(deformer.matrix, z, max_bytes=spare)
     return deformer
 
 

@@ -155,6 +155,15 @@ class CompressedMatrix:
         return np.concatenate(blocks + [self._dense.astype(self.wide_dtype)])[self._inverse]
 
 
+def work_bytes(m: int, n: int, leaf_points: int = LEAF_POINTS) -> int:
+    """About the most memory ``compress`` holds while it works (its result aside): the float64
+    batch of leaf blocks, a copy of it for the leaves sketched again, and smaller temporaries."""
+    count = max(1, -(-m // max(1, leaf_points)))
+    size = -(-m // count)
+    leaves = min(count, max(1, WORK_ENTRIES // max(1, size * n)))
+    return 3 * leaves * size * n * 16
+
+
 def row_errors(approximation, matrix) -> np.ndarray:
     """The l1 norm of each row of ``matrix - approximation.todense()`` (in float64)."""
     wide = np.complex128 if np.iscomplexobj(matrix) else np.float64
@@ -183,7 +192,7 @@ def compress(matrix, points, tolerance=DEFAULT_TOLERANCE, *, max_bytes=None,
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise InputError(f"compress: tolerance must be a finite number > 0, got {tolerance!r}")
     m, n = matrix.shape
-    if m * n < MIN_ENTRIES:
+    if m * n < MIN_ENTRIES or (max_bytes is not None and max_bytes <= 0):
         return None
     leaf_points = max(1, int(leaf_points))
     perm, starts = _leaves(z.astype(np.complex128), -(-m // leaf_points))
@@ -264,7 +273,7 @@ def _factor_leaves(blocks, sizes, tolerance, storage, rng):
     todo = np.flatnonzero(finite & (useful >= 1))
     k = min(SKETCH, n, size)
     while todo.size:
-        ranks, U, V = _sketched(blocks[todo], k, tolerance, rng)
+        ranks, U, V = _sketched(blocks if todo.size == G else blocks[todo], k, tolerance, rng)
         # A rank within OVERSAMPLE of the sketch's width may miss what the sketch did not see.
         trusted = (ranks <= k - OVERSAMPLE) | (k == min(n, size))
         ok = trusted & (ranks <= useful[todo])

@@ -614,7 +614,8 @@ def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outs
     check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
     engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, **params)
     if compress and controls.size:  # (no controls: the identity, no products at all)
-        engine.compress_positions(max_bytes=memory_limit - engine.nbytes)
+        spare = memory_limit - engine.nbytes - compression.work_bytes(z.size, cage.n)
+        engine.compress_positions(max_bytes=spare)
     q = engine.index.size
     return RigidDeformer(
         "p2p_rigid", np.zeros((z.size, 0), complex_dtype), controls, n_derivatives=q,

@@ -183,6 +183,12 @@ def test_small_or_incompressible_matrices_are_left_dense():
 def test_what_is_not_compressed():
     cage, z = case("lady")
     controls = controls_inside(cage, 26)
+    # A memory limit that holds the dense matrix but not the compression's work and result.
+    tight = z.size * cage.size * 8 + compressed.work_bytes(z.size, cage.size) // 2
+    assert bind("cauchy_green", cage, z, memory_limit=tight).compressed is None
+    rigid = bind("p2p_rigid", cage, z, controls, compress=False).nbytes
+    tight = rigid + compressed.work_bytes(z.size, cage.size) // 2
+    assert bind("p2p_rigid", cage, z, controls, memory_limit=tight).engine.compressed is None
     assert bind("cauchy_green", cage, z, derivative=True).compressed is None  # rows scale as 1 / length
     assert bind("p2p", cage, z, controls).compressed is None  # a column per control
     deformer = bind("cauchy_green", cage, z)
