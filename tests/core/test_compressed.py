@@ -19,7 +19,7 @@ import pytest
 
 from benchmarks.bench_core import controls_inside, lady_cage, points_inside
 from benchmarks.bench_p2p_rigid import grid_inside
-from complex_deform.core import bind, cauchy_green, compressed, live
+from complex_deform.core import bind, cauchy_green, compressed, live, methods
 from complex_deform.core.errors import InputError
 from complex_deform.core.geometry import winding_numbers
 
@@ -117,8 +117,10 @@ def test_rows_sum_to_one_and_linear_precision_hold_to_the_tolerance(name):
     assert np.abs(approx @ (rest - c) + c - z).max() <= TOL * size + exact
 
 
-@pytest.mark.parametrize("method", ["cauchy_green", "szego", "mean_value"])
+@pytest.mark.parametrize("method", ["cauchy_green", "szego", "mean_value", "harmonic"])
 def test_bind_results_with_and_without_compression_agree(method):
+    if not methods.get(method).available:
+        pytest.skip(f"{method} needs {methods.get(method).requires}")
     cage, z = case("lady")
     on, off = bind(method, cage, z), dense(method, "lady")
     assert on.compressed is not None and off.compressed is None
