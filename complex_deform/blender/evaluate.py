@@ -29,12 +29,7 @@ def settings_key(settings, empties=None, spec=None) -> tuple:
         return (spec.blender_id, *values)
     if empties is None:
         empties = scene_io.control_empties(settings.controls)
-    return (spec.blender_id, *values, tuple(_rotation_fixed(empty) for empty in empties))
-
-
-def _rotation_fixed(empty) -> bool:
-    """A control whose rotation about the plane's normal is imposed (Fixed), not chosen by the map (Auto)."""
-    return empty is not None and empty.complex_deform.rotation == "FIXED"
+    return (spec.blender_id, *values, frame_inputs.rotations_fixed(empties))
 
 
 def _bezier_layout(key: tuple):

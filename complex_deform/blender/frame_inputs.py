@@ -109,6 +109,13 @@ def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     return _memo(empties_key(empties), depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
 
 
+def rotations_fixed(empties) -> tuple[bool, ...]:
+    """Which controls have a Fixed rotation about the plane's normal (imposed), not Auto (the map's)."""
+    def read():
+        return tuple(e is not None and e.complex_deform.rotation == "FIXED" for e in empties)
+    return _memo(("fixed", *empties_key(empties)[1:]), None, read)
+
+
 def depths(empties) -> np.ndarray:
     """The empties' Depth values (0 for a deleted one)."""
     key = ("depths", tuple(None if e is None else e.session_uid for e in empties))

@@ -50,7 +50,8 @@ class Deformer:
     point: a pure translation; none: the identity).
 
     ``row_sum`` says what the rows of the target columns sum to (1 for a
-    map of positions, 0 for its derivative; ``None``: unknown).  Where it
+    map of positions, 0 for its derivative, per row when points outside
+    the cage are allowed: 0 there; ``None``: unknown).  Where it
     is known the product is taken relative to the targets' centre ``c``:
     ``matrix @ (targets - c) + row_sum * c``, equal in exact arithmetic,
     but a float32 matrix then keeps its digits however far from the origin
@@ -71,7 +72,7 @@ class Deformer:
     n_derivatives: int = 0
     rest_derivatives: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
     bind_seconds: float = 0.0
-    row_sum: float | None = None
+    row_sum: float | np.ndarray | None = None
     compressed: compression.CompressedMatrix | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -224,11 +225,22 @@ def _cauchy_green_times(cage: Cage, z: np.ndarray, right, out: np.ndarray, allow
     """Fill ``out`` with ``C(z) @ right`` (``C'(z) @ right`` for the derivative), columns in
     the caller's order; refuse points outside the cage and its ``BOUNDARY_TOL`` band (unless allowed)."""
     winding = cg.coordinates_times(cage, z, right, out, order=int(derivative), caller_columns=True)
-    if not allow_outside:
-        outside = np.flatnonzero(winding < 0.5)
-        if outside.size:
-            raise outside_error("points", z, outside)
-    return out
+    outside = np.flatnonzero(winding < 0.5)
+    if outside.size and not allow_outside:
+        raise outside_error("points", z, outside)
+    return _row_sum(outside, z.size, derivative)
+
+
+def _row_sum(outside: np.ndarray, m: int, derivative: bool):
+    """What the target columns' rows sum to: 1 inside the cage, 0 outside it (the Cauchy integral
+    is not barycentric there; allow_outside) and for a derivative."""
+    if derivative:
+        return 0.0
+    if not outside.size:
+        return 1.0
+    sums = np.ones(m)
+    sums[outside] = 0.0
+    return sums
 
 
 def bind(
@@ -319,8 +331,8 @@ def _bind_cauchy_green(*, cage, z, complex_dtype, memory_limit, allow_outside, d
     no_params("cauchy_green", params)
     check_memory(z.size, cage.n, complex_dtype.itemsize, memory_limit, "Cauchy-Green")
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
-    deformer = Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
+    row_sum = _cauchy_green_times(cage, z, None, matrix, allow_outside, derivative)
+    deformer = Deformer("cauchy_green", matrix, cage.to_caller(cage.vertices), row_sum=row_sum)
     # Not the derivative: its rows scale as 1 / length, so an absolute l1 tolerance would mean
     # something different for every cage (and the overlay is not the frame's hot path).
     return _compressed(deformer, z, compress and not derivative, memory_limit)
@@ -334,8 +346,8 @@ def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivati
                        + z.size * cage.n * complex_dtype.itemsize, memory_limit, "Szegő", cage.n)
     M = szego.szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
-    deformer = Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=float(not derivative))
+    row_sum = _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative)
+    deformer = Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=row_sum)
     return _compressed(deformer, z, compress and not derivative, memory_limit)
 
 
@@ -349,7 +361,7 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
     p, k = controls.size, N.shape[1]
     check_memory(z.size, k, 16, memory_limit, "P2P")  # built in complex128, kept so where float32 would lose the pins
     matrix = np.empty((z.size, k), dtype=np.complex128)
-    _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
+    row_sum = _cauchy_green_times(cage, z, N, matrix, allow_outside, derivative)
     centred_rest = np.append(controls - (controls.mean() if p else 0), np.ones(k - p))
     matrix = _narrowed(matrix, complex_dtype, centred_rest, 1.0 if derivative else cage.scale)
     offset = None
@@ -361,7 +373,7 @@ def _bind_p2p(*, cage, z, controls, complex_dtype, memory_limit, allow_outside, 
         offset = rest_offset.astype(np.complex128)
     return Deformer(
         "p2p", matrix, controls, offset=offset, n_derivatives=k - p,
-        rest_derivatives=np.ones(k - p, complex), row_sum=float(not derivative),
+        rest_derivatives=np.ones(k - p, complex), row_sum=row_sum,
     )
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from complex_deform.core import bind, cauchy_green, methods, p2p_correction
+from complex_deform.core import bind, cauchy_green, methods, p2p_correction, szego_correction
 from polygons import interior_points, u_shape
 
 RNG = np.random.default_rng(5)
@@ -114,3 +114,21 @@ def test_a_clockwise_cage_stores_a_contiguous_matrix_in_caller_order():
     assert deformer.matrix.flags.c_contiguous  # no strided copy per frame
     expected = bind("cauchy_green", CAGE, POINTS, dtype=np.complex128).matrix[:, ::-1]
     assert np.array_equal(deformer.matrix, expected)
+
+
+def test_points_allowed_outside_get_the_cauchy_integral_of_the_targets():
+    """Outside the cage the rows sum to 0, not 1: the product relative to the targets' centre must
+    not add the centre there.  Reference: the public coordinates times the targets, in complex128."""
+    cage = np.array([0, 1, 1 + 1j, 1j]) + (5 + 5j)
+    z = np.array([5.5 + 5.5j, 6.5 + 5.5j, 4.2 + 6.1j])  # one inside, two outside
+    targets = cage * (1 + 0.2j) + 0.3
+    controls = np.array([5.3 + 5.3j, 5.7 + 5.6j])
+    moved = np.array([5.2 + 5.4j, 5.9 + 5.5j])
+    C = cauchy_green(cage, z)
+    expected = {"cauchy_green": C @ targets, "szego": C @ szego_correction(cage) @ targets,
+                "p2p": C @ p2p_correction(cage, controls) @ moved}
+    for method, reference in expected.items():
+        extra = {"control_points": controls} if method == "p2p" else {}
+        deformer = bind(method, cage, z, allow_outside=True, dtype=np.complex128, **extra)
+        got = deformer.deform(moved if method == "p2p" else targets)
+        assert np.abs(got - reference).max() < 1e-12, method
