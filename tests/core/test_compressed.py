@@ -143,7 +143,9 @@ def test_p2p_rigid_positions_with_and_without_compression_agree():
     on, off = bind("p2p_rigid", cage, z, controls), bind("p2p_rigid", cage, z, controls, compress=False)
     assert on.engine.compressed is not None and off.engine.compressed is None
     assert on.nbytes > off.nbytes
-    reference = cauchy_green(cage, z)  # float64, independent of the stored complex64 C (cage: ccw)
+    # float64, independent of the stored complex64 C; the engine's internal vertex order (ccw from the
+    # lowest vertex) is its own caller order, as coefficients() are
+    reference = cauchy_green(on.engine.cage.vertices, z)
     for pose in (controls * 1.1 + 0.05j, controls + 0.2 * np.exp(1j * np.arange(26)), controls + 50):
         moved_on, moved_off = on.deform(pose), off.deform(pose)
         u, v = on.engine.coefficients()
