@@ -219,9 +219,11 @@ class Cage:
 
     @property
     def centre(self) -> complex:
-        """Bounding-box centre: where values are stored relative to, so float32 keeps its digits."""
-        v = self.vertices
-        return complex(0.5 * (v.real.min() + v.real.max()), 0.5 * (v.imag.min() + v.imag.max()))
+        """The first (lowest) vertex: what coordinates are computed and stored relative to, so that
+        float32 keeps its digits far from the origin.  A vertex, not the bounding box's middle: a
+        cage moved exactly has its vertex moved exactly, so its differences to it are the same
+        numbers, bit for bit (the middle, (min + max) / 2, rounds differently far away)."""
+        return complex(self.vertices[0])
 
     def centred(self) -> "Cage":
         """The same cage moved so that its centre is the origin (coordinates are unchanged)."""

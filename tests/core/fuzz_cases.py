@@ -27,9 +27,10 @@ TOLERANCE = {np.complex128: 1e-9, np.complex64: 1e-5}
 # covariance error above the tolerance is therefore accepted up to SENSITIVITY_FACTOR times the spread
 # of two binds of the base problem with its inputs moved by random errors of that size (the rounding
 # met is one direction among many: it can be several times worse than a random one), never above
-# SENSITIVITY_CAP; the flat tolerance's verdict is kept as a report-only row.
+# SENSITIVITY_CAP times the flat tolerance (1e-7 of the size in complex128; P2P's tolerance is already
+# scaled by its coefficients' amplification); the flat tolerance's verdict is kept as a report-only row.
 SENSITIVITY_FACTOR = 10.0
-SENSITIVITY_CAP = 1e-7
+SENSITIVITY_CAP = 100.0
 REPORT_ONLY = " (report only)"
 # Controls whose spread across their best line is below this share of the spread along it are degenerate
 # for an affine fit (a refusal is then right; the method refuses from about 1e-6).
@@ -287,7 +288,7 @@ def _covariance(tally, key, where, error, tol, rebind, cage, z, expected, size, 
             got = rebind(*moved)
             spread = max(spread, np.inf if got is None else _relative(got, expected, size))
         tally.record(key + ("input sensitivity" + REPORT_ONLY,), spread, np.inf, where)
-        allowed = min(max(tol, SENSITIVITY_FACTOR * spread), SENSITIVITY_CAP)
+        allowed = max(tol, min(SENSITIVITY_FACTOR * spread, SENSITIVITY_CAP * tol))
     tally.record(key + ("covariance, flat tolerance" + REPORT_ONLY,), error, tol, where)
     tally.record(key + ("covariance",), error, allowed, where)
 

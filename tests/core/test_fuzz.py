@@ -57,3 +57,16 @@ def test_the_checks_can_fail():
     assert ("w", "complex128", "covariance") in tally.failures  # never above the cap
     cage = np.array([0, 1, 1 + 1j, 1j])
     assert fc.certified_simple(cage) and not fc.certified_simple(np.array([0, 1, 1j, 1 + 1j]))
+
+
+# Cases of tools/fuzz.py's seed-0 run that failed before their fix: far from the origin (279, 524: a
+# point moved onto a short edge; 1023, 2209: P2P on thin cages, centred on the bounding box's middle),
+# cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305).
+FIXED_CASES = (279, 524, 704, 1015, 1023, 1098, 2209, 2305)
+
+
+@pytest.mark.parametrize("index", FIXED_CASES)
+def test_the_cases_the_long_run_met_stay_exact(index):
+    tally = fc.Tally()
+    fc.run_case(tally, 0, index)
+    assert not tally.failures, fc.table(tally)
