@@ -188,16 +188,20 @@ def _soft_correction(cage: Cage, controls, position_rows, derivative_rows, smoot
         G += np.tril(mu ** 2 * (derivative_rows.conj().T @ derivative_rows))
         rhs = np.hstack([position_rows.conj().T, mu ** 2 * derivative_rows.conj().T])
         N = gram_solve(G, rhs)
-        # Constants and the identity map cost no smoothness and meet every position target.
-        moved = np.stack([np.ones(p, complex), controls], axis=1)
-        still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)
-        N[:, :p] = exact_on(N[:, :p], moved, still)
-        return N
-    A = np.vstack([position_rows, mu * derivative_rows, lam * smoothness_rows(cage, samples_per_edge)])
-    rhs = np.zeros((A.shape[0], p + q), dtype=np.complex128)
-    rhs[:p, :p] = np.eye(p)
-    rhs[p:p + q, p:] = mu * np.eye(q)
-    return least_squares(A, rhs)
+    else:
+        A = np.vstack([position_rows, mu * derivative_rows, lam * smoothness_rows(cage, samples_per_edge)])
+        rhs = np.zeros((A.shape[0], p + q), dtype=np.complex128)
+        rhs[:p, :p] = np.eye(p)
+        rhs[p:p + q, p:] = mu * np.eye(q)
+        N = least_squares(A, rhs)
+    # Constants and the identity map cost no smoothness and meet every position target: the true N
+    # keeps them exactly, the solve only to its conditioning (1e-9 on a thin spiral: fuzz case 503).
+    # (One control: only the constant; its identity condition is on the derivative column.)
+    kept = 2 if p > 1 else 1
+    moved = np.stack([np.ones(p, complex), controls], axis=1)[:, :kept]
+    still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)[:, :kept]
+    N[:, :p] = exact_on(N[:, :p], moved, still)
+    return N
 
 
 def _pinned_gram(E: np.ndarray, G: np.ndarray) -> np.ndarray:

@@ -160,4 +160,3 @@ def test_the_same_polygon_from_any_first_vertex_or_orientation_is_bound_bit_for_
         assert np.array_equal(bind(method, np.roll(cage, shift), z, dtype=np.complex128).matrix,
                               np.roll(reference, shift, axis=1))
     assert np.array_equal(bind(method, cage[::-1], z, dtype=np.complex128).matrix, reference[:, ::-1])
-

@@ -61,8 +61,9 @@ def test_the_checks_can_fail():
 
 # Cases of tools/fuzz.py's seed-0 run that failed before their fix: far from the origin (279, 524: a
 # point moved onto a short edge; 1023, 2209: P2P on thin cages, centred on the bounding box's middle),
-# cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305).
-FIXED_CASES = (279, 524, 704, 1015, 1023, 1098, 2209, 2305)
+# cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305), P2P's rest identity
+# on a thin spiral (503: its solve kept constants and the identity only to 1.2e-9).
+FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305)
 
 
 @pytest.mark.parametrize("index", FIXED_CASES)
