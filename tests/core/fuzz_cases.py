@@ -275,9 +275,11 @@ def _bind(tally, key, where, *args, **kwargs):
     return deformer
 
 
-def _covariance(tally, key, where, error, tol, rebind, cage, z, expected, size, rounding):
+def _covariance(tally, key, where, error, tol, rebind, cage, z, expected, size, rounding, condition=None):
     """Record a covariance error: within ``tol``, or within what the base problem's sensitivity to
-    input errors of size ``rounding`` allows (``rebind(cage, z)`` deforms a perturbed base problem)."""
+    input errors of size ``rounding`` allows (``rebind(cage, z)`` deforms a perturbed base problem),
+    or, given ``condition()`` (a least-squares matrix's condition number, built independently), what
+    a backward-stable solve of it can reach: eps * condition, in the units of ``tol``."""
     allowed = tol
     if error > tol:
         generator = np.random.default_rng(zlib.crc32(where.encode()))
@@ -288,7 +290,12 @@ def _covariance(tally, key, where, error, tol, rebind, cage, z, expected, size, 
             got = rebind(*moved)
             spread = max(spread, np.inf if got is None else _relative(got, expected, size))
         tally.record(key + ("input sensitivity" + REPORT_ONLY,), spread, np.inf, where)
-        allowed = max(tol, min(SENSITIVITY_FACTOR * spread, SENSITIVITY_CAP * tol))
+        floor = SENSITIVITY_FACTOR * spread
+        if condition is not None:
+            kappa = condition()
+            tally.record(key + ("least-squares condition" + REPORT_ONLY,), kappa, np.inf, where)
+            floor = max(floor, np.finfo(float).eps * kappa * tol / TOLERANCE[np.complex128])
+        allowed = max(tol, min(floor, SENSITIVITY_CAP * tol))
     tally.record(key + ("covariance, flat tolerance" + REPORT_ONLY,), error, tol, where)
     tally.record(key + ("covariance",), error, allowed, where)
 
@@ -433,7 +440,27 @@ def check_p2p(tally, cage, z, rng, where):
                               **dict(params, control_points=w[-p:]))
                 return None if again is None else again.deform(targets, ones if q else None)
             _covariance(tally, key, where, error, tol, rebind, cage, points, moved, size,
-                        _rounding(rotation, shift, cage, points))
+                        _rounding(rotation, shift, cage, points),
+                        lambda: p2p_condition(cage, controls, derivative_targets))
+
+
+def p2p_condition(cage, controls, derivative_targets, samples_per_edge=4):
+    """Condition number of P2P's least squares at the default settings (the pins', Fixed rotations'
+    and smoothness rows, paper §3.2), built from the public coordinates."""
+    from complex_deform.core import cauchy_green, cauchy_green_derivative
+    from complex_deform.core.geometry import make_cage
+    from complex_deform.core.p2p import DEFAULT_SMOOTHNESS
+    from complex_deform.core.sampling import boundary_samples
+
+    length = np.sqrt(abs(_area(cage)))
+    samples = boundary_samples(make_cage(cage), samples_per_edge)
+    rows = [cauchy_green(cage, controls),
+            DEFAULT_SMOOTHNESS * length ** 1.5 * np.sqrt(samples.weights)[:, None]
+            * cauchy_green_derivative(cage, samples.points, order=2)]
+    if derivative_targets is not None:
+        rows.append(length * cauchy_green_derivative(cage, controls[derivative_targets]))
+    singular = np.linalg.svd(np.vstack(rows), compute_uv=False)
+    return float(singular[0] / singular[-1])
 
 
 def check_own_invariants(tally, cage, z, rng, where):

@@ -62,8 +62,9 @@ def test_the_checks_can_fail():
 # Cases of tools/fuzz.py's seed-0 run that failed before their fix: far from the origin (279, 524: a
 # point moved onto a short edge; 1023, 2209: P2P on thin cages, centred on the bounding box's middle),
 # cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305), P2P's rest identity
-# on a thin spiral (503: its solve kept constants and the identity only to 1.2e-9).
-FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305)
+# on a thin spiral (503: its solve kept constants and the identity only to 1.2e-9), P2P's covariance
+# within what its least squares' condition allows (2692: 3.2e8).
+FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692)
 
 
 @pytest.mark.parametrize("index", FIXED_CASES)
@@ -71,3 +72,11 @@ def test_the_cases_the_long_run_met_stay_exact(index):
     tally = fc.Tally()
     fc.run_case(tally, 0, index)
     assert not tally.failures, fc.table(tally)
+
+
+def test_the_least_squares_condition_is_that_of_the_cage():
+    rng = np.random.default_rng([0, 2692])
+    _, thin, _ = fc.random_cage(rng, 300)  # a thin convex 291-gon
+    square = np.array([0, 1, 1 + 1j, 1j])
+    assert fc.p2p_condition(square, np.array([0.3 + 0.3j, 0.6 + 0.5j]), None) < 1e5  # 1 / smoothness
+    assert fc.p2p_condition(thin, thin[:2] * 0.999 + thin.mean() * 0.001, None) > 1e7
