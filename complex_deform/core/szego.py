@@ -56,7 +56,14 @@ def _weighted_rows(cage: Cage, k: int, edges=slice(None)):
 
 def _exact_qr(cage: Cage, k: int) -> np.ndarray:
     samples, A, root_w = _weighted_rows(cage, k)
-    return least_squares(A, root_w[:, None] * samples.H)
+    return _exactly_barycentric(cage, least_squares(A, root_w[:, None] * samples.H))
+
+
+def _exactly_barycentric(cage: Cage, M: np.ndarray) -> np.ndarray:
+    """The true M has M 1 = 1 and M z = z; a solve meets them only to its conditioning (2.4e-9 on a
+    thin 244-point comb whose fit has condition number 3e9: fuzz case 3937), so they are restored."""
+    V = np.stack([np.ones(cage.n, complex), cage.vertices], axis=1)
+    return exact_on(M, V, V)
 
 
 def _streamed(cage: Cage, k: int) -> np.ndarray:
@@ -75,9 +82,7 @@ def _streamed(cage: Cage, k: int) -> np.ndarray:
         del A, per_edge
     M = gram_solve(G, CWH)
     del G, CWH
-    # The true M has M 1 = 1 and M z = z; the Gram route loses them first.
-    V = np.stack([np.ones(n, complex), cage.vertices], axis=1)
-    return exact_on(M, V, V)
+    return _exactly_barycentric(cage, M)  # (the Gram route loses them first)
 
 
 def szego_correction(cage, samples_per_edge=None, internal_order: bool = False) -> np.ndarray:

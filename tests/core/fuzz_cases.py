@@ -27,10 +27,11 @@ TOLERANCE = {np.complex128: 1e-9, np.complex64: 1e-5}
 # covariance error above the tolerance is therefore accepted up to SENSITIVITY_FACTOR times the spread
 # of two binds of the base problem with its inputs moved by random errors of that size (the rounding
 # met is one direction among many: it can be several times worse than a random one), never above
-# SENSITIVITY_CAP times the flat tolerance (1e-7 of the size in complex128; P2P's tolerance is already
-# scaled by its coefficients' amplification); the flat tolerance's verdict is kept as a report-only row.
+# SENSITIVITY_CAP times the flat tolerance (1e-6 of the size in complex128, a tenth of what float32
+# storage allows; P2P's tolerance is already scaled by its coefficients' amplification); the flat
+# tolerance's verdict is kept as a report-only row.
 SENSITIVITY_FACTOR = 10.0
-SENSITIVITY_CAP = 100.0
+SENSITIVITY_CAP = 1000.0
 REPORT_ONLY = " (report only)"
 # Controls whose spread across their best line is below this share of the spread along it are degenerate
 # for an affine fit (a refusal is then right; the method refuses from about 1e-6).

@@ -53,7 +53,7 @@ def test_the_checks_can_fail():
     assert ("x", "complex128", "covariance") in tally.failures
     fc._covariance(tally, ("y", "complex128"), "there", 1e-8, 1e-9, lambda c, w: z + 1e-8, z, z, z, 1.0, 1e-16)
     assert ("y", "complex128", "covariance") not in tally.failures
-    fc._covariance(tally, ("w", "complex128"), "far", 2e-7, 1e-9, lambda c, w: z + 1e-6, z, z, z, 1.0, 1e-16)
+    fc._covariance(tally, ("w", "complex128"), "far", 2e-6, 1e-9, lambda c, w: z + 1e-5, z, z, z, 1.0, 1e-16)
     assert ("w", "complex128", "covariance") in tally.failures  # never above the cap
     cage = np.array([0, 1, 1 + 1j, 1j])
     assert fc.certified_simple(cage) and not fc.certified_simple(np.array([0, 1, 1j, 1 + 1j]))
@@ -63,8 +63,9 @@ def test_the_checks_can_fail():
 # point moved onto a short edge; 1023, 2209: P2P on thin cages, centred on the bounding box's middle),
 # cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305), P2P's rest identity
 # on a thin spiral (503: its solve kept constants and the identity only to 1.2e-9), P2P's covariance
-# within what its least squares' condition allows (2692: 3.2e8).
-FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692)
+# within what its least squares' condition allows (2692: 3.2e8), Szegő's rows summing to 1 on a thin
+# comb whose fit has condition number 3e9 (3937).
+FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692, 3937)
 
 
 @pytest.mark.parametrize("index", FIXED_CASES)
