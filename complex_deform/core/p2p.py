@@ -151,14 +151,14 @@ def p2p_correction(
     derivative_rows, _ = derivative_chunk(cage, controls[index], order=1)
     streamed = n * samples_per_edge * n > QR_ENTRIES
     if exact:
-        N = _exact_correction(cage, position_rows, derivative_rows, samples_per_edge, streamed)
+        N = _exact_correction(cage, controls, position_rows, derivative_rows, samples_per_edge, streamed)
     else:
         N = _soft_correction(cage, controls, position_rows, derivative_rows, smoothness, derivative_weight,
                              samples_per_edge, streamed)
     return N if internal_order else N[cage.order]
 
 
-def _exact_correction(cage: Cage, position_rows, derivative_rows, samples_per_edge: int, streamed: bool):
+def _exact_correction(cage: Cage, controls, position_rows, derivative_rows, samples_per_edge: int, streamed: bool):
     """Exact pins: the smoothest map that meets every position and derivative target."""
     constraints = np.vstack([position_rows, derivative_rows])
     if constraints.shape[0] > cage.n:
@@ -167,8 +167,10 @@ def _exact_correction(cage: Cage, position_rows, derivative_rows, samples_per_ed
             "vertices; use fewer controls, a finer cage or turn Exact Pins off"
         )
     if streamed:
-        return _pinned_gram(constraints, _smoothness_gram(cage, samples_per_edge))
-    return _pinned_solution(constraints, smoothness_rows(cage, samples_per_edge))
+        N = _pinned_gram(constraints, _smoothness_gram(cage, samples_per_edge))
+    else:
+        N = _pinned_solution(constraints, smoothness_rows(cage, samples_per_edge))
+    return _keeps_the_identity(N, cage, controls)
 
 
 def _soft_correction(cage: Cage, controls, position_rows, derivative_rows, smoothness: float,
@@ -194,12 +196,18 @@ def _soft_correction(cage: Cage, controls, position_rows, derivative_rows, smoot
         rhs[:p, :p] = np.eye(p)
         rhs[p:p + q, p:] = mu * np.eye(q)
         N = least_squares(A, rhs)
-    # Constants and the identity map cost no smoothness and meet every position target: the true N
-    # keeps them exactly, the solve only to its conditioning (1e-9 on a thin spiral: fuzz case 503).
-    # (One control: only the constant; its identity condition is on the derivative column.)
+    return _keeps_the_identity(N, cage, controls)
+
+
+def _keeps_the_identity(N, cage: Cage, controls):
+    """Constants and the identity map cost no smoothness and meet every position target: the true N
+    keeps them exactly, a solve only to its conditioning (1.2e-9 on a thin spiral, 1.7e-9 with exact
+    pins on a 149-gon: fuzz cases 503, 9730), so they are restored by the least change.  One control:
+    only the constant (its identity condition is on the derivative column)."""
+    p = controls.size
     kept = 2 if p > 1 else 1
     moved = np.stack([np.ones(p, complex), controls], axis=1)[:, :kept]
-    still = np.stack([np.ones(n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)[:, :kept]
+    still = np.stack([np.ones(cage.n, complex), cage.vertices - N[:, p:].sum(axis=1)], axis=1)[:, :kept]
     N[:, :p] = exact_on(N[:, :p], moved, still)
     return N
 

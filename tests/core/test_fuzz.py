@@ -64,8 +64,8 @@ def test_the_checks_can_fail():
 # cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305), P2P's rest identity
 # on a thin spiral (503: its solve kept constants and the identity only to 1.2e-9), P2P's covariance
 # within what its least squares' condition allows (2692: 3.2e8), Szegő's rows summing to 1 on a thin
-# comb whose fit has condition number 3e9 (3937).
-FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692, 3937)
+# comb whose fit has condition number 3e9 (3937), exact pins' rest identity on a 149-gon (9730).
+FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692, 3937, 9730)
 
 
 @pytest.mark.parametrize("index", FIXED_CASES)
