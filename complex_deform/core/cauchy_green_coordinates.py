@@ -152,14 +152,15 @@ def derivative_chunk(cage: Cage, z: np.ndarray, order: int, edge: np.ndarray | N
 
 
 def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: np.ndarray,
-                      order: int = 0, caller_columns: bool = False) -> np.ndarray:
+                      order: int = 0, caller_columns: bool = False, finish=None) -> np.ndarray:
     """Fill ``out`` with ``C(z) @ right`` (or ``C(z)``); ``order`` 1 or 2 uses
     the derivative coordinates instead.  Returns each point's winding number
     (1 inside and on the boundary by the ``BOUNDARY_TOL`` policy, 0 outside).
 
     ``caller_columns`` puts the columns of ``C`` in the caller's vertex order
     chunk by chunk (no reordered copy of the whole matrix; with ``right`` the
-    caller orders ``right``).
+    caller orders ``right``).  ``finish(C, product)``, if given, returns each
+    chunk's product as it is to be stored.
     """
     columns = cage.order if caller_columns and right is None and cage.reordered else None
     winding = np.empty(z.size)
@@ -171,7 +172,8 @@ def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: 
             C, winding[rows] = coordinates_chunk(cage, points)
         if columns is not None:
             C = C[:, columns]
-        return C if right is None else C @ right
+        product = C if right is None else C @ right
+        return product if finish is None else finish(C, product)
 
     map_chunks(cage, z, work, out)
     return winding

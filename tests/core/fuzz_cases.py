@@ -28,7 +28,10 @@ TOLERANCE = {np.complex128: 1e-9, np.complex64: 1e-5}
 # of two binds of the base problem with its inputs moved by random errors of that size (the rounding
 # met is one direction among many: it can be several times worse than a random one), never above
 # SENSITIVITY_CAP times the flat tolerance (1e-6 of the size in complex128, a tenth of what float32
-# storage allows; P2P's tolerance is already scaled by its coefficients' amplification); the flat
+# storage allows; P2P's tolerance is already scaled by its coefficients' amplification).  For the least
+# squares methods (Szegő, P2P) what a backward-stable solve can reach, eps times the condition number
+# of the fit built from the public coordinates, is allowed too, uncapped: the method under test
+# cannot inflate it (Szegő's fit on a thin 242-point comb has condition number 7.8e9).  The flat
 # tolerance's verdict is kept as a report-only row.
 SENSITIVITY_FACTOR = 10.0
 SENSITIVITY_CAP = 1000.0
@@ -291,12 +294,11 @@ def _covariance(tally, key, where, error, tol, rebind, cage, z, expected, size, 
             got = rebind(*moved)
             spread = max(spread, np.inf if got is None else _relative(got, expected, size))
         tally.record(key + ("input sensitivity" + REPORT_ONLY,), spread, np.inf, where)
-        floor = SENSITIVITY_FACTOR * spread
-        if condition is not None:
+        allowed = max(tol, min(SENSITIVITY_FACTOR * spread, SENSITIVITY_CAP * tol))
+        if condition is not None:  # built without the method under test: not capped
             kappa = condition()
             tally.record(key + ("least-squares condition" + REPORT_ONLY,), kappa, np.inf, where)
-            floor = max(floor, np.finfo(float).eps * kappa * tol / TOLERANCE[np.complex128])
-        allowed = max(tol, min(floor, SENSITIVITY_CAP * tol))
+            allowed = max(allowed, np.finfo(float).eps * kappa * tol / TOLERANCE[np.complex128])
     tally.record(key + ("covariance, flat tolerance" + REPORT_ONLY,), error, tol, where)
     tally.record(key + ("covariance",), error, allowed, where)
 
@@ -369,7 +371,8 @@ def check_cage_method(tally, method, cage, z, rng, where):
                 again = _bind(tally, key, f"{where} [perturbed]", method, c, w, dtype=dtype)
                 return None if again is None else again.deform(targets)
             _covariance(tally, key, where, error, tol, rebind, cage, z, moved, size,
-                        _rounding(rotation, shift, cage, z))
+                        _rounding(rotation, shift, cage, z),
+                        (lambda: szego_condition(cage)) if method == "szego" else None)
 
 
 def check_p2p(tally, cage, z, rng, where):
@@ -443,6 +446,20 @@ def check_p2p(tally, cage, z, rng, where):
             _covariance(tally, key, where, error, tol, rebind, cage, points, moved, size,
                         _rounding(rotation, shift, cage, points),
                         lambda: p2p_condition(cage, controls, derivative_targets))
+
+
+def szego_condition(cage):
+    """Condition number of Szegő's least squares (paper §3.1: the Cauchy–Green coordinates at the
+    arc-length weighted boundary samples), built from the public coordinates, columns equilibrated."""
+    from complex_deform.core import cauchy_green
+    from complex_deform.core.geometry import make_cage
+    from complex_deform.core.sampling import boundary_samples
+    from complex_deform.core.szego import default_samples_per_edge
+
+    samples = boundary_samples(make_cage(cage), default_samples_per_edge(len(cage)))
+    rows = np.sqrt(samples.weights)[:, None] * cauchy_green(cage, samples.points)
+    singular = np.linalg.svd(rows / np.linalg.norm(rows, axis=0), compute_uv=False)
+    return float(singular[0] / singular[-1])
 
 
 def p2p_condition(cage, controls, derivative_targets, samples_per_edge=4):

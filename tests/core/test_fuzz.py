@@ -55,6 +55,13 @@ def test_the_checks_can_fail():
     assert ("y", "complex128", "covariance") not in tally.failures
     fc._covariance(tally, ("w", "complex128"), "far", 2e-6, 1e-9, lambda c, w: z + 1e-5, z, z, z, 1.0, 1e-16)
     assert ("w", "complex128", "covariance") in tally.failures  # never above the cap
+    # ... unless an independently built condition number says a backward-stable solve cannot do better.
+    fc._covariance(tally, ("v", "complex128"), "far", 2e-6, 1e-9, lambda c, w: z, z, z, z, 1.0, 1e-16,
+                   lambda: 1e10)
+    assert ("v", "complex128", "covariance") not in tally.failures
+    fc._covariance(tally, ("u", "complex128"), "far", 2e-6, 1e-9, lambda c, w: z, z, z, z, 1.0, 1e-16,
+                   lambda: 1e9)
+    assert ("u", "complex128", "covariance") in tally.failures
     cage = np.array([0, 1, 1 + 1j, 1j])
     assert fc.certified_simple(cage) and not fc.certified_simple(np.array([0, 1, 1j, 1 + 1j]))
 
@@ -64,8 +71,10 @@ def test_the_checks_can_fail():
 # cyclic shifts (1015, 1098), covariance within the problem's own sensitivity (704, 2305), P2P's rest identity
 # on a thin spiral (503: its solve kept constants and the identity only to 1.2e-9), P2P's covariance
 # within what its least squares' condition allows (2692: 3.2e8), Szegő's rows summing to 1 on a thin
-# comb whose fit has condition number 3e9 (3937), exact pins' rest identity on a 149-gon (9730).
-FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692, 3937, 9730)
+# comb whose fit has condition number 3e9 (3937), exact pins' rest identity on a 149-gon (9730), and
+# on a thin 242-point comb (condition number 7.8e9) Szegő's bound rows summing to 1 (their product
+# with M, whose entries reach 2.6e5, met it to 1.2e-9) and its covariance within eps x that (4281).
+FIXED_CASES = (279, 503, 524, 704, 1015, 1023, 1098, 2209, 2305, 2692, 3937, 4281, 9730)
 
 
 @pytest.mark.parametrize("index", FIXED_CASES)
@@ -81,3 +90,5 @@ def test_the_least_squares_condition_is_that_of_the_cage():
     square = np.array([0, 1, 1 + 1j, 1j])
     assert fc.p2p_condition(square, np.array([0.3 + 0.3j, 0.6 + 0.5j]), None) < 1e5  # 1 / smoothness
     assert fc.p2p_condition(thin, thin[:2] * 0.999 + thin.mean() * 0.001, None) > 1e7
+    _, comb, _ = fc.random_cage(np.random.default_rng([0, 4281]), 300)  # a thin 242-point comb
+    assert fc.szego_condition(square) < 10 and fc.szego_condition(comb) > 1e9
