@@ -343,14 +343,14 @@ def _keeps_constants_and_identity(cage: Cage):
     """``M`` maps the cage's constants and vertices to themselves exactly, so the rows of ``C M`` map
     them as the rows of ``C`` do; the product meets that only to eps |C| |M| (1.2e-9 on a thin comb
     whose ``M`` has entries of 2.6e5: fuzz case 4281), so each chunk is corrected by the least change
-    that restores it (vertices relative to the centre: no digits lost)."""
-    V = np.stack([np.ones(cage.n), cage.vertices - cage.centre], axis=1)  # rows: C's internal columns
-    V_caller = V[cage.order]  # rows: the product's columns
-    projector = np.linalg.solve(V_caller.conj().T @ V_caller, V_caller.conj().T)
+    that restores it (vertices relative to the centre: no digits lost), then put in the caller's
+    column order (in the internal order first, so that any first vertex gives the same bits)."""
+    V = np.stack([np.ones(cage.n), cage.vertices - cage.centre], axis=1)
+    projector = np.linalg.solve(V.conj().T @ V, V.conj().T)
 
     def finish(C, product):
-        product += (C @ V - product @ V_caller) @ projector
-        return product
+        product += (C @ V - product @ V) @ projector
+        return product[:, cage.order]
     return finish
 
 
@@ -362,7 +362,7 @@ def _bind_szego(*, cage, z, complex_dtype, memory_limit, allow_outside, derivati
                        + z.size * cage.n * complex_dtype.itemsize, memory_limit, "Szegő", cage.n)
     M = szego.szego_correction(cage, internal_order=True, **params)
     matrix = np.empty((z.size, cage.n), dtype=complex_dtype)
-    row_sum = _cauchy_green_times(cage, z, M[:, cage.order], matrix, allow_outside, derivative,
+    row_sum = _cauchy_green_times(cage, z, M, matrix, allow_outside, derivative,
                                   finish=_keeps_constants_and_identity(cage))
     deformer = Deformer("szego", matrix, cage.to_caller(cage.vertices), row_sum=row_sum)
     return _compressed(deformer, z, compress and not derivative, memory_limit)

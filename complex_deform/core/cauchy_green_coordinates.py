@@ -159,8 +159,8 @@ def coordinates_times(cage: Cage, z: np.ndarray, right: np.ndarray | None, out: 
 
     ``caller_columns`` puts the columns of ``C`` in the caller's vertex order
     chunk by chunk (no reordered copy of the whole matrix; with ``right`` the
-    caller orders ``right``).  ``finish(C, product)``, if given, returns each
-    chunk's product as it is to be stored.
+    caller orders ``right``, or ``finish`` does).  ``finish(C, product)``, if
+    given, returns each chunk's product as it is to be stored.
     """
     columns = cage.order if caller_columns and right is None and cage.reordered else None
     winding = np.empty(z.size)
