@@ -21,7 +21,7 @@ from .errors import InputError
 from .harmonic_coordinates import harmonic
 from .mean_value_coordinates import mean_value
 from .methods import CAGE, CONTROLS, MethodSpec, Parameter
-from ._shared import CHUNK_ENTRIES, check_memory, check_work_memory, no_params
+from ._shared import CHUNK_ENTRIES, check_memory, check_work_memory, exact_on, no_params
 from .moving_least_squares import RigidMLS, mls, working_bytes
 from .geometry import (
     check_distinct,
@@ -346,11 +346,9 @@ def _keeps_constants_and_identity(cage: Cage):
     that restores it (vertices relative to the centre: no digits lost), then put in the caller's
     column order (in the internal order first, so that any first vertex gives the same bits)."""
     V = np.stack([np.ones(cage.n), cage.vertices - cage.centre], axis=1)
-    projector = np.linalg.solve(V.conj().T @ V, V.conj().T)
 
     def finish(C, product):
-        product += (C @ V - product @ V) @ projector
-        return product[:, cage.order]
+        return exact_on(product, V, C @ V)[:, cage.order]
     return finish
 
 
