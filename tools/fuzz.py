@@ -1,6 +1,6 @@
 """Fuzz every method with random simple cages and query points (issue 8) and print a table.
 
-    python tools/fuzz.py --cases 10000 [--seed 0] [--max-vertices 300] [--jobs 2] [--minutes M]
+    python tools/fuzz.py --cases 10000 [--start 0] [--seed 0] [--max-vertices 300] [--jobs 2] [--minutes M]
 
 One row per (method, storage, invariant): failures, checks made, worst error relative to the
 cage size.  Failures name a case; ``--replay INDEX`` reruns one and prints what failed.
@@ -43,6 +43,7 @@ def run_batch(task):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=10000)
+    parser.add_argument("--start", type=int, default=0, help="first case (a long run continued)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--max-vertices", type=int, default=300)
     parser.add_argument("--jobs", type=int, default=1, help="worker processes")
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     deadline = time.time() + 60 * args.minutes if args.minutes else None
-    indices = [args.replay] if args.replay is not None else list(range(args.cases))
+    indices = [args.replay] if args.replay is not None else list(range(args.start, args.cases))
     tasks = [(args.seed, indices[i:i + BATCH], args.max_vertices, deadline)
              for i in range(0, len(indices), BATCH)]
     tally = fc.Tally()

@@ -8,7 +8,6 @@ message that says what is wrong and what to do about it.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from fractions import Fraction
 
 import numpy as np
 from ._shared import chunk_rows
@@ -69,28 +68,61 @@ _ORIENT_BOUND = (3.0 + 16.0 * np.finfo(float).eps) * np.finfo(float).eps
 
 
 def _exact_orientation(ax, ay, bx, by, cx, cy) -> int:
-    """Sign of ``cross(b - a, c - a)`` computed exactly on the doubles given."""
-    ax, ay, bx, by, cx, cy = (Fraction(float(v)) for v in (ax, ay, bx, by, cx, cy))
+    """Sign of ``cross(b - a, c - a)`` computed exactly on the doubles given.
+
+    Every double is an integer over a power of two, so the largest of the six denominators makes
+    all six integers: Python's integers then give the exact sign, some 30 times faster than
+    ``Fraction`` (collinear points are common: a comb's or a grid's straight runs).
+    """
+    ratios = [float(v).as_integer_ratio() for v in (ax, ay, bx, by, cx, cy)]
+    common = max(denominator for _, denominator in ratios)
+    ax, ay, bx, by, cx, cy = (numerator * (common // denominator) for numerator, denominator in ratios)
     det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
     return (det > 0) - (det < 0)
 
 
 def _float_orientation(a, b, c):
     """Float sign of ``cross(b - a, c - a)`` and where Shewchuk's bound cannot vouch for it."""
-    left = (a.real - c.real) * (b.imag - c.imag)
-    right = (a.imag - c.imag) * (b.real - c.real)
-    det = left - right
-    return np.sign(det).astype(np.int8), np.abs(det) <= _ORIENT_BOUND * (np.abs(left) + np.abs(right))
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow (coordinates past 1e154): unsure
+        left = (a.real - c.real) * (b.imag - c.imag)
+        right = (a.imag - c.imag) * (b.real - c.real)
+        det = left - right
+        unsure = ~(np.abs(det) > _ORIENT_BOUND * (np.abs(left) + np.abs(right)))
+        return np.where(unsure, 0, np.sign(det)).astype(np.int8), unsure
 
 
 def _settle(sign, unsure, a, b, c):
     """Redo the ``unsure`` entries of ``sign`` exactly (arrays broadcast to ``sign``'s shape)."""
     if unsure.any():
-        a, b, c = np.broadcast_arrays(a, b, c)
-        for index in zip(*np.nonzero(unsure)):
-            sign[index] = _exact_orientation(a[index].real, a[index].imag, b[index].real,
-                                             b[index].imag, c[index].real, c[index].imag)
+        a, b, c = (np.broadcast_to(w, sign.shape)[unsure] for w in (a, b, c))
+        settled = _signs_on_axis_lines(a, b, c)
+        rest = settled == 2
+        if rest.any():
+            a, b, c = a[rest], b[rest], c[rest]
+            settled[rest] = [_exact_orientation(*triple) for triple in zip(
+                a.real.tolist(), a.imag.tolist(), b.real.tolist(), b.imag.tolist(), c.real.tolist(), c.imag.tolist())]
+        sign[unsure] = settled
     return sign
+
+
+def _exact_difference(x, y):
+    """``x - y`` and whether it was computed without rounding (Knuth's two-sum error is 0)."""
+    s = x - y
+    virtual = s - x
+    return s, ((x - (s - virtual)) - (y + virtual)) == 0
+
+
+def _signs_on_axis_lines(a, b, c) -> np.ndarray:
+    """The exact sign of ``(a - c) x (b - c)`` where its four differences are exact and each product
+    has a zero factor or the other one has (points on one horizontal or vertical line: a comb's
+    base, a grid's edges); 2 where this cannot tell."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        (p, p_exact), (q, q_exact), (r, r_exact), (t, t_exact) = (
+            _exact_difference(x, y) for x, y in ((a.real, c.real), (b.imag, c.imag),
+                                                 (a.imag, c.imag), (b.real, c.real)))
+    first, second = np.sign(p) * np.sign(q), np.sign(r) * np.sign(t)  # exact signs of p q and r t
+    known = p_exact & q_exact & r_exact & t_exact & ((first == 0) | (second == 0))
+    return np.where(known, first - second, 2).astype(np.int8)
 
 
 def orientation(a, b, c) -> np.ndarray:

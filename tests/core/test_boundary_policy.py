@@ -96,6 +96,18 @@ def test_orientation_is_exact_where_floats_get_the_sign_wrong():
     assert np.array_equal(orientation(a, b, c), exact)
 
 
+def test_orientation_is_exact_over_every_scale_and_on_exactly_collinear_points():
+    rng = np.random.default_rng(4)
+    scale = 10.0 ** rng.uniform(-300, 300, (3000, 1))
+    a, b = (scale * (rng.normal(size=(3000, 1)) + 1j * rng.normal(size=(3000, 1))) for _ in range(2))
+    t = rng.choice([0.5, 0.25, 3.0, rng.uniform()], size=(3000, 1))
+    c = a + t * (b - a) + scale * 2.0 ** -rng.integers(40, 60, (3000, 1)) * rng.choice([-1, 0, 1], (3000, 1))
+    a, b, c = a.ravel(), b.ravel(), c.ravel()
+    exact = np.array([_exact_sign(*triple) for triple in zip(a, b, c)])
+    assert {-1, 0, 1} <= set(exact)
+    assert np.array_equal(orientation(a, b, c), exact)
+
+
 def test_thin_near_collinear_polygons_are_simple_and_touching_ones_are_not():
     x = np.linspace(0, 1, 40)
     top = x + 1j * 1e-6 * (1 + 1e-7 * np.sin(50 * x))  # nearly collinear, aspect 1e-6
