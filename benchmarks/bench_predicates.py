@@ -13,12 +13,12 @@ ways and their ratio.
 from __future__ import annotations
 
 import statistics
-import time
 from fractions import Fraction
 from unittest import mock
 
 import numpy as np
 
+from benchmarks.bench_core import median_seconds
 from complex_deform.core import geometry
 
 
@@ -49,19 +49,14 @@ def staircase(steps: int) -> np.ndarray:
     return np.array(points + [complex(0, steps)])
 
 
-def seconds(func, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        func()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+def no_shortcut(a, b, c) -> np.ndarray:
+    """No sign known without the exact fallback (the predicates before the axis-line shortcut)."""
+    return np.full(a.shape, 2, np.int8)
 
 
 def baseline():
     """The predicates as they were: no axis-line shortcut, ``Fraction`` for every unsure triple."""
-    return mock.patch.multiple(geometry, _exact_orientation=fraction_orientation,
-                               _signs_on_axis_lines=lambda a, b, c: np.full(a.shape, 2, np.int8))
+    return mock.patch.multiple(geometry, _exact_orientation=fraction_orientation, _signs_on_axis_lines=no_shortcut)
 
 
 def exact_calls(polygon: np.ndarray) -> int:
@@ -80,14 +75,14 @@ def main() -> None:
     print(f"{'polygon':<22}{'vertices':>9}{'exact before/now':>18}{'before s':>10}{'now s':>8}{'ratio':>7}")
     for name, polygon in (("comb, 30 teeth", comb(30)), ("comb, 60 teeth", comb(60)),
                           ("staircase, 100 steps", staircase(100))):
-        with mock.patch.object(geometry, "_signs_on_axis_lines", lambda a, b, c: np.full(a.shape, 2, np.int8)):
+        with mock.patch.object(geometry, "_signs_on_axis_lines", no_shortcut):
             before_calls = exact_calls(polygon)
         now_calls = exact_calls(polygon)
         timings = {"before": [], "now": []}
         for _ in range(5):  # interleaved
             with baseline():
-                timings["before"].append(seconds(lambda: geometry.make_cage(polygon), 1))
-            timings["now"].append(seconds(lambda: geometry.make_cage(polygon), 1))
+                timings["before"].append(median_seconds(lambda: geometry.make_cage(polygon), 1))
+            timings["now"].append(median_seconds(lambda: geometry.make_cage(polygon), 1))
         old, new = (statistics.median(timings[k]) for k in ("before", "now"))
         calls = f"{before_calls}/{now_calls}"
         print(f"{name:<22}{polygon.size:>9}{calls:>18}{old:>10.3f}{new:>8.3f}{old / new:>7.1f}")
