@@ -71,8 +71,8 @@ def _exact_orientation(ax, ay, bx, by, cx, cy) -> int:
     """Sign of ``cross(b - a, c - a)`` computed exactly on the doubles given.
 
     Every double is an integer over a power of two, so the largest of the six denominators makes
-    all six integers: Python's integers then give the exact sign, some 30 times faster than
-    ``Fraction`` (collinear points are common: a comb's or a grid's straight runs).
+    all six integers: Python's integers then give the exact sign without ``Fraction``'s gcd
+    reductions (collinear points are common: a comb's or a grid's straight runs).
     """
     ratios = [float(v).as_integer_ratio() for v in (ax, ay, bx, by, cx, cy)]
     common = max(denominator for _, denominator in ratios)
