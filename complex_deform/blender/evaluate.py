@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from .. import core
-from ..core import bezier, depth, methods
+from ..core import affine_image, bezier, depth, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
@@ -286,14 +286,9 @@ def _bound_empties(settings, data: rest.Rest) -> list:
     import bpy
 
     empties = frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get)
-    now = frame_inputs.control_empties(settings.controls)
-    removed = [name for empty, name in zip(empties, data.control_names) if empty is None or empty not in now]
-    added = [empty.name for empty in now if empty not in empties]
-    if removed or added:
-        change = "; ".join(part for part in (
-            f"{', '.join(removed)} deleted or taken out of Controls" if removed else "",
-            f"{', '.join(added)} added to Controls" if added else "") if part)
-        raise Fault(f"the control empties changed since bind ({change}): Rebind")
+    problem = frame_inputs.membership_problem(empties, data.control_names, settings.controls)
+    if problem:
+        raise Fault(problem)
     return empties
 
 
@@ -379,8 +374,7 @@ def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
         return None
     import bpy
 
-    depths = frame_inputs.depths(frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get))
-    return depths if depths.any() else None
+    return frame_inputs.depths(frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get))
 
 
 def _depth_offsets(mesh, item, depths: np.ndarray) -> np.ndarray:
@@ -411,20 +405,34 @@ def refresh_users_of(empty, context) -> None:
             refresh(obj, context)
 
 
-def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
-    """Deformed plane points -> float32 object-local positions.
+def _mesh_local(item, deformer, targets, derivatives, to_local: np.ndarray, need_points: bool):
+    """The deformed mesh as float32 object-local positions ``(m, 3)``, and the deformed plane points
+    (None unless ``need_points``; the distortion overlay reads them).
 
     Only x and y move; the normal offset's share of the transform is fixed
-    until the plane or the cage object moves, so it is cached, and the frame
-    costs one (m, 2) x (2, 3) float32 product on a view of the points.
+    until the plane or the cage object moves, so it is kept per pose.  A
+    matrix deformer's product and the transform are then one float32 product
+    (``core.affine_image``); other deformers' points are carried by one
+    (m, 2) x (2, 3) float32 product.
     """
     key = to_local.tobytes()
+    product = getattr(deformer, "deformer", deformer)  # a live deformer's matrix product
+    if not need_points and affine_image.supports(product):
+        if not item.image or item.image[0] is not product or item.image[1] != key:
+            image = affine_image.AffineImage(product, to_local[:3, :2].T, _normal_part(item, to_local))
+            item.image = (product, key, image)
+        return item.image[2].positions(product.input_vector(targets, derivatives)), None
+    moved = deformer.deform(targets, derivatives)
     if not item.to_local or item.to_local[0] != key:
-        fixed = item.rest.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
-        item.to_local = (key, to_local[:3, :2].T.astype(np.float32), fixed.astype(np.float32))
+        item.to_local = (key, to_local[:3, :2].T.astype(np.float32), _normal_part(item, to_local).astype(np.float32))
     _, xy_part, fixed = item.to_local
     xy = np.ascontiguousarray(moved, dtype=np.complex64).view(np.float32).reshape(-1, 2)
-    return xy @ xy_part + fixed
+    return xy @ xy_part + fixed, moved
+
+
+def _normal_part(item, to_local: np.ndarray) -> np.ndarray:
+    """``(m, 3)`` float64: where the rest points' offsets along the plane's normal go in the mesh."""
+    return item.rest.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
 
 
 def _shared_mesh_problem(obj) -> str | None:
@@ -456,7 +464,7 @@ def _update(obj, depsgraph) -> bool:
     current = scene_io.mesh_positions(mesh)
     if item.written is None:
         item.written = current  # after a reload or undo the mesh shows the deformer's last write
-    elif not np.array_equal(current, item.written):
+    elif current.shape != item.written.shape or not (current == item.written).all():
         raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
                     "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
                     "or Rebind to deform again")
@@ -477,10 +485,9 @@ def _update(obj, depsgraph) -> bool:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
-    moved = deformer.deform(targets, derivatives)
+    positions, moved = _mesh_local(item, deformer, targets, derivatives, to_local, settings.show_distortion)
     note = getattr(deformer, "message", "")
     item.note = note[:1].upper() + note[1:]
-    positions = _mesh_local(item, to_local, moved)
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
@@ -504,15 +511,12 @@ def _redraw() -> None:
 
 # --- which objects to update ------------------------------------------------
 
-def watched_ids(obj) -> set[int]:
-    """Session ids of every datablock whose change can move ``obj``'s vertices."""
+def is_touched(obj, changed: set[int]) -> bool:
+    """True when a datablock in ``changed`` (session ids) can move ``obj``'s vertices."""
+    if obj.session_uid in changed or obj.data.session_uid in changed:
+        return True
     settings = obj.complex_deform
-    ids = {obj.session_uid, obj.data.session_uid}
-    if settings.cage is not None:
-        ids.update((settings.cage.session_uid, settings.cage.data.session_uid))
-    if settings.controls is not None:
-        ids.update(frame_inputs.control_ids(settings.controls))
-    return ids
+    return not changed.isdisjoint(frame_inputs.driver_ids(settings.cage, settings.controls))
 
 
 def update_scene(depsgraph, changed: set[int] | None = None) -> int:
@@ -525,7 +529,7 @@ def update_scene(depsgraph, changed: set[int] | None = None) -> int:
         for obj in _bound_objects(bpy.data.objects):
             if scene_objects.get(obj.name) is None:
                 continue
-            if changed is not None and not (changed & watched_ids(obj)):
+            if changed is not None and not is_touched(obj, changed):
                 continue
             if update(obj, depsgraph):
                 frame_inputs.note_written(obj)

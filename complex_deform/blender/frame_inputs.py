@@ -87,20 +87,53 @@ def control_empties(collection) -> list:
     return _memo(("controls", collection.session_uid), None, lambda: scene_io.control_empties(collection))
 
 
-def control_ids(collection) -> frozenset:
-    """Session ids of ``collection`` and every object in it (what can move its controls)."""
+def driver_ids(cage, controls) -> frozenset:
+    """Session ids of what can move a plane bound to ``cage`` and ``controls`` (either may be None):
+    the cage and its curve, the collection and every object in it; once per pass."""
     def read():
-        return frozenset([collection.session_uid, *(o.session_uid for o in collection.all_objects)])
-    return _memo(("control ids", collection.session_uid), None, read)
+        ids = [] if cage is None else [cage.session_uid, cage.data.session_uid]
+        if controls is not None:
+            ids += [controls.session_uid, *(o.session_uid for o in controls.all_objects)]
+        return frozenset(ids)
+    key = ("driver ids", None if cage is None else cage.session_uid, None if controls is None else controls.session_uid)
+    return _memo(key, None, read)
 
 
-def bound_empties(settings, control_names: list[str], by_name) -> list:
+class Empties(tuple):
+    """Control empties in bind order (None for a deleted one), with the key of what they are read as."""
+
+    def __new__(cls, empties):
+        self = super().__new__(cls, empties)
+        self.key = ("empties", tuple(None if e is None else e.session_uid for e in self))
+        return self
+
+
+def bound_empties(settings, control_names: list[str], by_name) -> Empties:
     """``rest.bound_empties`` of one object's settings, once per pass (its targets and its depths use it)."""
     key = ("bound", settings.id_data.session_uid)
-    return _memo(key, None, lambda: rest.bound_empties(settings, control_names, by_name))
+    return _memo(key, None, lambda: Empties(rest.bound_empties(settings, control_names, by_name)))
+
+
+def membership_problem(empties: Empties, names: list[str], collection) -> str:
+    """What changed in ``collection`` since ``empties`` (bound with ``names``) were bound, or ''; once
+    per pass for the planes bound to the same empties."""
+    def read():
+        now = control_empties(collection)
+        removed = [name for empty, name in zip(empties, names) if empty is None or empty not in now]
+        added = [empty.name for empty in now if empty not in empties]
+        if not (removed or added):
+            return ""
+        change = "; ".join(part for part in (
+            f"{', '.join(removed)} deleted or taken out of Controls" if removed else "",
+            f"{', '.join(added)} added to Controls" if added else "") if part)
+        return f"the control empties changed since bind ({change}): Rebind"
+    key = ("membership", empties.key, tuple(names), None if collection is None else collection.session_uid)
+    return _memo(key, None, read)
 
 
 def empties_key(empties) -> tuple:
+    if isinstance(empties, Empties):
+        return empties.key
     return "empties", tuple(None if e is None else e.session_uid for e in empties)
 
 
@@ -116,10 +149,12 @@ def rotations_fixed(empties) -> tuple[bool, ...]:
     return _memo(("fixed", *empties_key(empties)[1:]), None, read)
 
 
-def depths(empties) -> np.ndarray:
-    """The empties' Depth values (0 for a deleted one)."""
-    key = ("depths", tuple(None if e is None else e.session_uid for e in empties))
-    return _memo(key, None, lambda: np.array([0.0 if e is None else e.complex_deform.depth for e in empties]))
+def depths(empties) -> np.ndarray | None:
+    """The empties' Depth values (0 for a deleted one); None while every one is 0 (no offset at all)."""
+    def read():
+        values = np.array([0.0 if e is None else e.complex_deform.depth for e in empties])
+        return values if values.any() else None
+    return _memo(("depths", *empties_key(empties)[1:]), None, read)
 
 
 def matrix_world(obj, depsgraph, only_evaluated: bool = False) -> np.ndarray | None:
