@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from .. import core
-from ..core import affine_image, bezier, depth, methods
+from ..core import bezier, depth, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
@@ -405,34 +405,20 @@ def refresh_users_of(empty, context) -> None:
             refresh(obj, context)
 
 
-def _mesh_local(item, deformer, targets, derivatives, to_local: np.ndarray, need_points: bool):
-    """The deformed mesh as float32 object-local positions ``(m, 3)``, and the deformed plane points
-    (None unless ``need_points``; the distortion overlay reads them).
+def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """Deformed plane points -> float32 object-local positions.
 
     Only x and y move; the normal offset's share of the transform is fixed
-    until the plane or the cage object moves, so it is kept per pose.  A
-    matrix deformer's product and the transform are then one float32 product
-    (``core.affine_image``); other deformers' points are carried by one
-    (m, 2) x (2, 3) float32 product.
+    until the plane or the cage object moves, so it is cached, and the frame
+    costs one (m, 2) x (2, 3) float32 product on a view of the points.
     """
     key = to_local.tobytes()
-    product = getattr(deformer, "deformer", deformer)  # a live deformer's matrix product
-    if not need_points and affine_image.supports(product):
-        if not item.image or item.image[0] is not product or item.image[1] != key:
-            image = affine_image.AffineImage(product, to_local[:3, :2].T, _normal_part(item, to_local))
-            item.image = (product, key, image)
-        return item.image[2].positions(product.input_vector(targets, derivatives)), None
-    moved = deformer.deform(targets, derivatives)
     if not item.to_local or item.to_local[0] != key:
-        item.to_local = (key, to_local[:3, :2].T.astype(np.float32), _normal_part(item, to_local).astype(np.float32))
+        fixed = item.rest.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
+        item.to_local = (key, to_local[:3, :2].T.astype(np.float32), fixed.astype(np.float32))
     _, xy_part, fixed = item.to_local
     xy = np.ascontiguousarray(moved, dtype=np.complex64).view(np.float32).reshape(-1, 2)
-    return xy @ xy_part + fixed, moved
-
-
-def _normal_part(item, to_local: np.ndarray) -> np.ndarray:
-    """``(m, 3)`` float64: where the rest points' offsets along the plane's normal go in the mesh."""
-    return item.rest.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
+    return xy @ xy_part + fixed
 
 
 def _shared_mesh_problem(obj) -> str | None:
@@ -485,9 +471,10 @@ def _update(obj, depsgraph) -> bool:
         return False
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
-    positions, moved = _mesh_local(item, deformer, targets, derivatives, to_local, settings.show_distortion)
+    moved = deformer.deform(targets, derivatives)
     note = getattr(deformer, "message", "")
     item.note = note[:1].upper() + note[1:]
+    positions = _mesh_local(item, to_local, moved)
     if depths is not None:
         positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
     item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, source)

@@ -29,10 +29,7 @@ class Entry:
     showing_rest: bool = False  # Enabled is off and the rest shape was written
     status: str = ""
     written: np.ndarray | None = None  # (m, 3) float32 positions of the last write; None: take the mesh as is
-    # The plane -> mesh transform per pose, see evaluate._mesh_local: (key, xy part, fixed part), and
-    # (deformer, key, core.affine_image.AffineImage) for a matrix deformer's fused product.
-    to_local: tuple = ()
-    image: tuple = ()
+    to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
     note: str = ""  # what the deformer said of the last frame (not an error), shown as a notice
     depth_weights: np.ndarray | None = None  # (m, p) core.depth.influence at the rest, once a Depth is set
 
