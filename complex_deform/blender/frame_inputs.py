@@ -56,13 +56,10 @@ def _memo(key: tuple, depsgraph, read):
 def method_spec(settings):
     """The settings' method spec without reading Method: the enum's value is the stored method number,
     while reading the enum runs the Method list's function (50 us, most of a frame's settings reads)."""
-    number = settings.get("method")
-    for spec in methods.specs() if number is not None else ():
-        if spec.number == number:
-            if spec.requires is None or _memo(("available", spec.key), None, lambda: spec.available):
-                return spec
-            break  # not offered here: the enum says what it shows instead
-    return methods.by_blender_id(settings.method)
+    spec = methods.by_number(settings.get("method"))
+    if spec is not None and (spec.requires is None or _memo(("available", spec.key), None, lambda: spec.available)):
+        return spec
+    return methods.by_blender_id(settings.method)  # unset, or not offered here: the enum says what it shows
 
 
 def cage_problem(cage) -> str | None:

@@ -119,7 +119,7 @@ class Deformer:
         """``matrix @ values (+ offset)`` in complex128 for checked ``values`` (see ``row_sum``)."""
         centre = 0j
         if self.row_sum is not None and self.n_targets:
-            centre = values[:self.n_targets].mean()
+            centre = values[:self.n_targets].sum() / self.n_targets  # the mean, without its Python wrapper
             values = values.copy()
             values[:self.n_targets] -= centre
         if np.iscomplexobj(self.matrix):
@@ -174,14 +174,15 @@ TARGET_LIMIT = float(np.sqrt(np.finfo(np.float32).max))
 
 def _bounded(values: np.ndarray, name: str) -> np.ndarray:
     """``values``, refused if any is so large that the deformed points could overflow."""
-    big = np.flatnonzero(np.abs(values) > TARGET_LIMIT)
-    if big.size:
-        raise InputError(
-            f"{name}: {big.size} value(s) are larger than {TARGET_LIMIT:.1e} in size "
-            f"(first at index {big[0]}: {values[big[0]]:.3g}), which would overflow; "
-            "move the cage or controls back near the mesh"
-        )
-    return values
+    too_big = np.abs(values) > TARGET_LIMIT
+    if not too_big.any():  # every frame: the cheap test first
+        return values
+    big = np.flatnonzero(too_big)
+    raise InputError(
+        f"{name}: {big.size} value(s) are larger than {TARGET_LIMIT:.1e} in size "
+        f"(first at index {big[0]}: {values[big[0]]:.3g}), which would overflow; "
+        "move the cage or controls back near the mesh"
+    )
 
 
 def _check_memory_limit(limit) -> int:

@@ -27,6 +27,8 @@ class LiveDeformer:
     Every other attribute is the wrapped deformer's.
     """
 
+    message = ""  # a matrix product has nothing to say about a frame (found without __getattr__)
+
     def __init__(self, deformer: Deformer, max_changed_fraction: float = 0.125, resync_every: int = 64):
         if not is_linear(deformer):
             raise InputError("LiveDeformer: only complex matrix deformers are linear in complex targets")

@@ -99,6 +99,11 @@ def get(key: str) -> MethodSpec:
     return found
 
 
+def by_number(number) -> MethodSpec | None:
+    """The spec stored settings name by ``number`` (see ``MethodSpec.number``), or None."""
+    return next((spec for spec in _registry.values() if spec.number == number), None)
+
+
 def by_blender_id(identifier: str) -> MethodSpec:
     return get(identifier.lower())
 

@@ -38,6 +38,10 @@ def test_keys_and_numbers_are_unique():
     with pytest.raises(ValueError, match="number 2 is taken"):
         methods.register(methods.MethodSpec("other", "x", "x", 2, methods.CAGE, lambda **_: None))
     assert "other" not in methods.keys()
+    # Stored settings name a method by its number: each number finds its own spec, an unknown one none.
+    assert all(methods.by_number(spec.number) is spec for spec in methods.specs())
+    assert methods.by_number(max(spec.number for spec in methods.specs()) + 1) is None
+    assert methods.by_number(None) is None
 
 
 def test_the_built_in_specs_say_what_their_methods_do():
