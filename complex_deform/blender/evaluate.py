@@ -450,7 +450,7 @@ def _update(obj, depsgraph) -> bool:
     current = scene_io.mesh_positions(mesh)
     if item.written is None:
         item.written = current  # after a reload or undo the mesh shows the deformer's last write
-    elif current.shape != item.written.shape or not (current == item.written).all():
+    elif not np.array_equal(current, item.written):
         raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
                     "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
                     "or Rebind to deform again")
