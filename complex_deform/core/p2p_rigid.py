@@ -35,7 +35,9 @@ change of the coefficients, over the whole segment to the new state); only
 vertices the bound cannot clear get their rows of ``C'`` evaluated.  A pose
 that breaks it is replaced by the furthest state on the segment from the last
 accepted one that keeps it (the map is linear in ``x``, so each vertex gives
-a quadratic in the step), and ``message`` says so.
+a quadratic in the step), and ``message`` says so.  Before that, a pose that
+turns Fixed controls keeps the pins' positions and holds back the turn
+(bisected): the pins still follow and only the turn stops short.
 """
 
 from __future__ import annotations
@@ -71,6 +73,11 @@ OPEN_FRACTION = 0.25
 MAX_REFERENCES = 8
 FOLD_MESSAGE = ("could not reach this pose without folding; kept the nearest fold-free shape "
                 "(move the controls back, or raise Smoothness)")
+# A pose that turns a Fixed control so far that it folds: its turn is held back, the pins still land.
+TURN_MESSAGE = ("turning a Fixed control this far would fold the map; its turn is held back "
+                "(turn it less, or set its Rotation to Auto)")
+# Solves that bisect a Fixed turn that would fold (the turn kept is within 1/32 of the fold-free one).
+TURN_BISECTIONS = 5
 PARAMS = ("rigidity", "smoothness", "samples", "samples_per_edge", "exact", "derivative_targets",
           "derivative_weight", "tolerance", "max_iterations")
 
@@ -160,6 +167,13 @@ def _rotation_change(before, after):
     return turn / abs(turn) if abs(turn) > 0 else 1.0
 
 
+def _partial_turn(start, end, fraction):
+    """``fraction`` of the way from the rotations ``start`` to ``end`` (complex numbers), by
+    angle and log-modulus: a turn held back stays a rotation."""
+    ratio = end / start
+    return start * np.abs(ratio) ** fraction * np.exp(1j * fraction * np.angle(ratio))
+
+
 def _anderson(starts, images):
     """Anderson's next start from the last steps ``s_j -> G(s_j)``: the combination of the
     images whose combined residual ``G(s) - s`` is least."""
@@ -178,10 +192,17 @@ class FrameStatus:
     converged: bool = True
     step: float = 1.0  # the fraction of the way to the solution that was kept
     message: str = ""
+    turn: float = 1.0  # the fraction of the Fixed controls' turn that was kept
 
     @property
     def folded(self) -> bool:
+        """The pose was not reached: the shape stopped short of it."""
         return self.step < 1.0
+
+    @property
+    def held_back(self) -> bool:
+        """Something asked for was not done: the pose, or part of a Fixed turn."""
+        return self.step < 1.0 or self.turn < 1.0
 
 
 @dataclass(frozen=True)
@@ -480,57 +501,104 @@ class RigidP2P:
         """The state ``step`` of the way from the accepted one to ``x`` (that one itself at 0)."""
         return x if step == 1.0 else self._x if step == 0.0 else self._x + step * (x - self._x)
 
+    def _fold_check(self, x):
+        """The largest step from the accepted state towards ``x`` that stays fold-free, and
+        a function ``commit(x_step, step)`` that records the checked points' ``Phi'``, ``Psi'``
+        at the state taken (so that the next frame's certificate starts from there).
+
+        The certificate proves most points without products by ``D``; only the rest are
+        evaluated, and when they are many, one pass over ``D`` is cheaper than gathering rows.
+        """
+        checked = np.flatnonzero(self._checked)
+        open_ = np.flatnonzero(~self._certified(self._x, x))
+        if open_.size > OPEN_FRACTION * checked.size or len(self._references) >= MAX_REFERENCES:
+            phi0, psi0 = self.derivatives()
+            phi, psi = self._derivatives_at(x)
+            step = self._fold_step(phi0[checked], psi0[checked], phi[checked], psi[checked])
+
+            def commit(x_step, step):
+                self._set_reference(x_step, phi0 + step * (phi - phi0), psi0 + step * (psi - psi0))
+            return step, commit
+        if not open_.size:
+            return 1.0, lambda x_step, step: None
+        # The proved points are safe on the whole segment, so the step is the open ones' alone.
+        rows = checked[open_]
+        a0, b0 = self._derivatives_at(self._x, rows)
+        a1, b1 = self._derivatives_at(x, rows)
+
+        def commit(x_step, step):
+            a, b = a0 + step * (a1 - a0), b0 + step * (b1 - b0)
+            self._phi[rows], self._psi[rows] = a, b  # copies: _set_reference's arrays are our own
+            self._reference_moduli[0][open_], self._reference_moduli[1][open_] = np.abs(a), np.abs(b)
+            self._reference_of[open_] = len(self._references)
+            self._references.append(x_step)
+        return self._fold_step(a0, b0, a1, b1), commit
+
+    def _attempt(self, targets, derivatives):
+        """One frame's solve for these inputs, not yet accepted: ``(t, shift, x, Phi' at the
+        samples, energies, converged, step, commit)``, ``step`` as ``_fold_check``'s."""
+        shift = targets.mean()
+        t = np.concatenate([targets - shift, derivatives]).astype(complex)
+        x, phi_samples, energies, converged = self._iterate(t)
+        x[:self.cage.n] += shift  # solved relative to the targets' mean (C 1 = 1), stored absolute
+        return (t, shift, x, phi_samples, energies, converged) + self._fold_check(x)
+
+    def _held_turn(self, targets, derivatives):
+        """When turning the Fixed controls folds the map: the largest fraction of their turn
+        (from the rest rotation) that reaches the pins' positions fold-free, bisected from
+        the fraction the last frame kept, and that attempt; None when even no turn folds."""
+        rest = np.ones(derivatives.size, complex)
+        low, high = 0.0, 1.0
+        found = None
+        trial = self.status.turn if self.status.turn < 1.0 else 0.5
+        for _ in range(TURN_BISECTIONS):
+            attempt = self._attempt(targets, _partial_turn(rest, derivatives, trial))
+            if attempt[6] == 1.0:
+                low, found = trial, (trial, attempt)
+            else:
+                high = trial
+            trial = 0.5 * (low + high)
+        if found is None and low == 0.0:
+            attempt = self._attempt(targets, rest)
+            found = (0.0, attempt) if attempt[6] == 1.0 else None
+        return found
+
     def solve(self, targets, derivatives):
         """Solve one frame; returns the positions at the mesh points.
 
         Per frame: the iterations (on the samples), the fold certificate (O(m), no
         product by ``D``) and the positions (two products by ``C``).  Only when the
-        certificate fails are ``Phi'``, ``Psi'`` evaluated at every vertex and the
-        exact step taken; a frame whose inputs equal the last one's is not solved again.
+        certificate fails are ``Phi'``, ``Psi'`` evaluated where it failed and the exact
+        step taken.  A pose that would fold first holds back the Fixed controls' turn
+        (the pins still land); only if that is not enough does the whole state stop short.
+        A frame whose inputs equal the last one's is not solved again.
         """
         if self.controls.size == 0:
             self.status = FrameStatus()
             return self._positions
         shift = targets.mean()
         t = np.concatenate([targets - shift, derivatives]).astype(complex)
-        if (self._t is not None and self.status.converged and not self.status.folded
+        if (self._t is not None and self.status.converged and not self.status.held_back
                 and shift == self._shift and np.array_equal(t, self._t)):
             return self._positions  # the same frame again (a redraw, a paused playback)
-        # Solved relative to the targets' mean (the map is translation-equivariant), stored absolute.
-        x, phi_samples, energies, converged = self._iterate(t)
-        n = self.cage.n
-        x[:n] += shift  # C 1 = 1
-        step = 1.0
-        checked = np.flatnonzero(self._checked)
-        open_ = np.flatnonzero(~self._certified(self._x, x))
-        if open_.size > OPEN_FRACTION * checked.size or len(self._references) >= MAX_REFERENCES:
-            # Many points to check: one pass over D is cheaper than gathering their rows.
-            phi0, psi0 = self.derivatives()
-            phi, psi = self._derivatives_at(x)
-            step = self._fold_step(phi0[checked], psi0[checked], phi[checked], psi[checked])
-            x = self._toward(x, step)
-            self._set_reference(x, phi0 + step * (phi - phi0), psi0 + step * (psi - psi0))
-        elif open_.size:
-            # The points not proved: exact values at both ends; the proved ones are safe
-            # on the whole segment, so the step is theirs alone.
-            rows = checked[open_]
-            a0, b0 = self._derivatives_at(self._x, rows)
-            a1, b1 = self._derivatives_at(x, rows)
-            step = self._fold_step(a0, b0, a1, b1)
-            x = self._toward(x, step)
-            a, b = a0 + step * (a1 - a0), b0 + step * (b1 - b0)
-            self._phi[rows], self._psi[rows] = a, b  # copies: _set_reference's arrays are our own
-            self._reference_moduli[0][open_], self._reference_moduli[1][open_] = np.abs(a), np.abs(b)
-            self._reference_of[open_] = len(self._references)
-            self._references.append(x)
+        attempt = self._attempt(targets, derivatives)
+        turn = 1.0
+        if attempt[6] < 1.0 and np.any(np.angle(derivatives) != 0.0):
+            held = self._held_turn(targets, derivatives)
+            if held is not None:
+                turn, attempt = held
+        t_used, shift, x, phi_samples, energies, converged, step, commit = attempt
+        x = self._toward(x, step)
+        commit(x, step)
         if step < 1.0:
             phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
         if step > 0.0:  # (at 0 the shape is the last one: nothing to evaluate)
             self._positions = self._evaluate_positions(x)
         self._x, self._phi_samples = x, phi_samples
-        self._targets = self._targets + step * (t[:targets.size] - self._targets)
+        self._targets = self._targets + step * (t_used[:targets.size] - self._targets)
         self._t, self._shift = t, shift
-        self.status = FrameStatus(len(energies), energies, converged, step, FOLD_MESSAGE if step < 1.0 else "")
+        message = FOLD_MESSAGE if step < 1.0 else TURN_MESSAGE if turn < 1.0 else ""
+        self.status = FrameStatus(len(energies), energies, converged, step, message, turn)
         return self._positions
 
     def _evaluate_positions(self, x):

@@ -266,6 +266,32 @@ def test_auto_pins_no_angle_and_fixed_turns_the_picture_around_one_empty(scene, 
     assert np.abs(results["fixed"] - results["auto"]).max() > 0.02  # Fixed does turn the picture
 
 
+def test_a_fixed_turn_that_would_fold_is_held_back_and_the_notice_says_so(scene):
+    plane, cage = bs.grid(subdivisions=12), bs.bezier_circle(radius=RADIUS)
+    collection, empties = bs.empties(SPOTS)
+    spin = empties[2]
+    spin.complex_deform.rotation = "FIXED"
+    reference = bs.Reference(plane, cage, "p2p_rigid", cage=cage, controls=empties, smoothness=0.02,
+                             derivative_targets=np.array([False, False, True]))
+    rest_axis = _axis(spin)
+    assert bs.bind(plane, cage=cage, controls=collection, method="P2P_RIGID", smoothness=0.02) == {"FINISHED"}
+    spin.rotation_euler.z = 1.0  # far past the turn that folds here (about 0.4)
+    spin.location = (0.2, 0.9, 0)
+    bpy.context.view_layer.update()
+    core_deformer = reference.deformer()
+    expected = reference.expected(_targets(empties), np.array([_axis(spin) / rest_axis]), deformer=core_deformer)
+    assert core_deformer.message == p2p_rigid.TURN_MESSAGE and 0 < core_deformer.status.turn < 1
+    settings = plane.complex_deform
+    assert settings.last_error == ""
+    assert any("its turn is held back" in line for line in settings.notice.splitlines())
+    shown = bs.positions(plane)
+    assert np.isfinite(shown).all() and np.abs(shown - expected).max() < TIGHT
+    assert _grid_flips(plane, reference.rest_xy).size == 0
+    spin.rotation_euler.z = 0.1  # a turn it can make: the note goes
+    bpy.context.view_layer.update()
+    assert "held back" not in plane.complex_deform.notice
+
+
 def test_a_plane_given_controls_by_the_pin_tool_defaults_to_p2p_rigid(scene):
     plane = bs.grid(subdivisions=12)
     assert plane.complex_deform.method == "CAUCHY_GREEN"  # the property's default (what old files read)

@@ -304,3 +304,45 @@ def test_a_fixed_control_at_a_free_end_turns_its_part_by_45_degrees_without_fold
         assert (fx.real * fy.imag - fx.imag * fy.real).min() > 0, angle
         # The part's best-fitting rotation (exact geometry, not the solver's Phi') is the angle.
         assert abs(np.angle(p2p_rigid._rotation_change(part, moved[:part.size])) - angle) < 0.05 * angle
+
+
+def test_a_fixed_turn_that_would_fold_is_held_back_while_the_pins_keep_following():
+    """Control 1 of the figure is a body pin about 1 from three others: turning it Fixed folds
+    the map from about 0.3 rad.  The turn is held back, not the pose: every frame of a drag
+    that also turns it lands the pins, stays fold-free (finite-difference Jacobians) and says
+    so; the turn kept is what the map shows around the control."""
+    pose = figure_arm()
+    z = pose.points(0.06)
+    h = 1e-5 * pose.size
+    stencil = np.concatenate([z + h, z - h, z + 1j * h, z - 1j * h])
+    angles = np.full(pose.controls.size, np.nan)
+    angles[1] = 0.0
+    mask, _ = fixed_rotations(angles)
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([pose.controls, stencil]), pose.controls,
+                    dtype=np.complex128, derivative_targets=mask)
+    p = pose.controls.size
+    held = []
+    for k in range(0, 41, 4):
+        angle = 0.02 * k
+        targets = pose.controls + np.r_[0, 0, 0, 0, 1, 1] * 0.005j * k  # the arm is lifted meanwhile
+        moved = deformer.deform(targets, np.exp([1j * angle]))
+        status = deformer.status
+        assert not status.folded and status.step == 1.0, k
+        assert np.abs(moved[:p] - targets).max() < 1e-3 * pose.size, k
+        f = moved[p:].reshape(4, z.size)
+        fx, fy = (f[0] - f[1]) / (2 * h), (f[2] - f[3]) / (2 * h)
+        assert (fx.real * fy.imag - fx.imag * fy.real).min() > 0, k
+        kept = np.angle(deformer.engine.derivatives()[0][1])  # Phi' at the control: its turn
+        if status.turn < 1.0:
+            assert status.message == p2p_rigid.TURN_MESSAGE
+            held.append(status.turn)
+        else:
+            assert status.message == ""
+        assert abs(kept - status.turn * angle) < 0.2 * angle + 1e-9, k  # the term is soft
+    assert held and min(held) < 0.5  # the drag does reach turns that would fold
+    # The whole turn asked for at the end does fold: solved alone, the state stops short.
+    whole = bind("p2p_rigid", pose.cage, z, pose.controls, dtype=np.complex128,
+                 derivative_targets=mask).engine
+    whole._held_turn = lambda targets, derivatives: None  # (the back-off of the whole state)
+    whole.solve(targets, np.exp([1j * angle]))
+    assert whole.status.folded
