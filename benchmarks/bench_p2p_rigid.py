@@ -6,9 +6,11 @@ Speed (issue #10's targets): a playback frame (solve + deform, warm-started
 from the previous frame) at the paper's size (12000 vertices, 272-point cage,
 26 controls) and at the Add Cage default (4000, 24, 6), medians beside P2P's
 frame and bind in the same process.  Quality: on a limb swung 90 degrees, a
-limb pulled 25 % longer and a fin dragged far, the singular values of the
-Jacobian over the area (a uniform grid inside the shape) and the pin error,
-for P2P, P2P Rigid and MLS Rigid.  The poses are shared with the tests.
+limb pulled 25 % longer (alone, and as the figure's arm) and a fin dragged
+far, the singular values of the Jacobian over the area (a uniform grid inside
+the shape) and the pin error, for P2P, P2P Rigid and MLS Rigid.  The poses
+are shared with the tests.  Drags: one empty dragged on a 24-point cage, where
+P2P Rigid first holds back and how far its pins end from their targets.
 """
 
 from __future__ import annotations
@@ -87,6 +89,17 @@ def mermaid_fin() -> Pose:
     return Pose("fin dragged far", outline, 0.12, controls, targets)
 
 
+def arm_pulled(factor: float = 1.25) -> Pose:
+    """The figure's arm pulled 25 % longer about the shoulder (the body pinned): a limb that is
+    part of a shape, against ``stretched_bar``, a shape that is all limb."""
+    pose = figure_arm()
+    shoulder = 2 + 1.5j
+    targets = pose.controls.copy()
+    targets[4:] = shoulder + factor * (pose.controls[4:] - shoulder)
+    outline = [0, 2, 2 + 1.2j, 5 + 1.2j, 5 + 1.8j, 2 + 1.8j, 2 + 2j, 2j]
+    return Pose("arm pulled 25 % longer", outline, 0.15, pose.controls, targets)
+
+
 POSES = (figure_arm, stretched_bar, mermaid_fin)
 
 
@@ -131,7 +144,7 @@ def quality(pose: Pose, method: str):
 def quality_table() -> None:
     print(f"{'pose':<24} {'method':<10} {'in [0.85,1.2]':>13} {'5-95 %':>14} {'min-max':>14} "
           f"{'pin error':>10} {'solve':>9}")
-    for make in POSES:
+    for make in POSES + (arm_pulled,):
         pose = make()
         for method in ("p2p", "p2p_rigid", "mls_rigid"):
             s, pins, seconds = quality(pose, method)
@@ -139,6 +152,30 @@ def quality_table() -> None:
             lo, hi = np.percentile(s, [5, 95])
             print(f"{pose.name:<24} {method:<10} {inside:>12.0%} {lo:>6.2f}-{hi:<7.2f} "
                   f"{s.min():>6.2f}-{s.max():<7.2f} {pins:>9.2%} {seconds * 1e3:>6.1f} ms")
+
+
+def drag_table(frames: int = 31, step: float = 0.02) -> None:
+    """One empty dragged in a straight line, the others still, on what Add Cage gives (a 24-point
+    cage) with 6 controls: the first frame P2P Rigid holds back (does not reach) and how far its
+    pins are from their targets at the end, in % of the shape's size."""
+    cage = lady_cage(24)
+    z = points_inside(cage, 4000)
+    controls = controls_inside(cage, 6)
+    size = max(np.ptp(cage.real), np.ptp(cage.imag))
+    probe = np.concatenate([controls, z])
+    print(f"{'dragged control':<16} {'direction':>10} {'first held frame (drag)':>24} {'end pin error':>14}")
+    for j, direction in ((3, 1 + 1j), (4, -1), (5, 1 - 1j), (0, 1j)):
+        deformer = bind("p2p_rigid", cage, probe, controls)
+        first = None
+        for f in range(frames):
+            targets = controls.copy()
+            targets[j] += direction / abs(direction) * step * f
+            moved = deformer.deform(targets)
+            if deformer.status.folded and first is None:
+                first = f
+        held = "none" if first is None else f"{first} ({100 * step * first / size:.1f} %)"
+        error = np.abs(moved[:controls.size] - targets).max() / size
+        print(f"{j:<16} {str(direction):>10} {held:>24} {100 * error:>13.1f}%")
 
 
 def playback(deformer, controls, frames, amplitude=0.08, seed=0):
@@ -207,6 +244,8 @@ def main() -> None:
     speed_table(args.quick, args.amplitude)
     print()
     quality_table()
+    print()
+    drag_table()
 
 
 if __name__ == "__main__":
