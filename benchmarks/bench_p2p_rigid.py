@@ -156,26 +156,31 @@ def quality_table() -> None:
 
 def drag_table(frames: int = 31, step: float = 0.02) -> None:
     """One empty dragged in a straight line, the others still, on what Add Cage gives (a 24-point
-    cage) with 6 controls: the first frame P2P Rigid holds back (does not reach) and how far its
-    pins are from their targets at the end, in % of the shape's size."""
+    cage), for two layouts of 6 empties: spread over the body (``controls_inside``) and on the
+    limbs' ends with one on the body.  The first frame P2P Rigid holds back (does not reach)
+    and how far its pins are from their targets at the end, in % of the shape's size."""
     cage = lady_cage(24)
     z = points_inside(cage, 4000)
-    controls = controls_inside(cage, 6)
     size = max(np.ptp(cage.real), np.ptp(cage.imag))
-    probe = np.concatenate([controls, z])
-    print(f"{'dragged control':<16} {'direction':>10} {'first held frame (drag)':>24} {'end pin error':>14}")
-    for j, direction in ((3, 1 + 1j), (4, -1), (5, 1 - 1j), (0, 1j)):
-        deformer = bind("p2p_rigid", cage, probe, controls)
-        first = None
-        for f in range(frames):
-            targets = controls.copy()
-            targets[j] += direction / abs(direction) * step * f
-            moved = deformer.deform(targets)
-            if deformer.status.folded and first is None:
-                first = f
-        held = "none" if first is None else f"{first} ({100 * step * first / size:.1f} %)"
-        error = np.abs(moved[:controls.size] - targets).max() / size
-        print(f"{j:<16} {str(direction):>10} {held:>24} {100 * error:>13.1f}%")
+    layouts = {
+        "over the body": (controls_inside(cage, 6), ((3, 1 + 1j), (4, -1), (5, 1 - 1j), (0, 1j))),
+        "limb ends": (np.append(0.8 * cage[[5, 10, 0, 15, 19]], 0), ((0, 1j), (1, 1), (3, -1j), (5, 1j))),
+    }
+    print(f"{'empties':<14} {'dragged':>8} {'direction':>10} {'first held frame (drag)':>24} {'end pin error':>14}")
+    for layout, (controls, drags) in layouts.items():
+        probe = np.concatenate([controls, z])
+        for j, direction in drags:
+            deformer = bind("p2p_rigid", cage, probe, controls)
+            first = None
+            for f in range(frames):
+                targets = controls.copy()
+                targets[j] += direction / abs(direction) * step * f
+                moved = deformer.deform(targets)
+                if deformer.status.folded and first is None:
+                    first = f
+            held = "none" if first is None else f"{first} ({100 * step * first / size:.1f} %)"
+            error = np.abs(moved[:controls.size] - targets).max() / size
+            print(f"{layout:<14} {j:>8} {str(direction):>10} {held:>24} {100 * error:>13.1f}%")
 
 
 def playback(deformer, controls, frames, amplitude=0.08, seed=0):
