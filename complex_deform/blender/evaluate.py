@@ -8,6 +8,7 @@ cache, in the binding's frame (see ``scene_io``).
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -299,15 +300,19 @@ def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
     return item, item.rest
 
 
-def update(obj, depsgraph) -> bool:
+def update(obj, depsgraph, only_empties_moved: bool = False) -> bool:
     """Deform ``obj`` for the current scene state; True if its vertices were written.
 
+    ``only_empties_moved``: the depsgraph's updates are transforms of empties alone
+    (a drag of controls), so the plan of the last full update can replay the frame.
     Never raises: scene problems become the object's status (shown in the
     panel), and the mesh keeps its last valid shape.
     """
     name = obj.name
     try:
-        written = _update(obj, depsgraph)
+        written = _replay(obj, depsgraph) if only_empties_moved else None
+        if written is None:
+            written = _update(obj, depsgraph)
         changed = runtime.set_status(name, "")
     except ARTIST_ERRORS as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
@@ -433,6 +438,7 @@ def _shared_mesh_problem(obj) -> str | None:
 def _update(obj, depsgraph) -> bool:
     settings = obj.complex_deform
     item, data = _rest_for(obj, settings)
+    item.plan = None  # remade below after a write; a problem or a rest shape leaves none
     mesh = obj.data
     if obj.mode == "EDIT":
         raise Fault(f"paused while '{obj.name}' is in Edit Mode; the rest shape was stored at bind, so vertex "
@@ -481,6 +487,96 @@ def _update(obj, depsgraph) -> bool:
     overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
                     lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
+    item.plan = _plan(settings, data, key, depths, to_local, depsgraph)
+    return True
+
+
+# --- a drag of control empties: the frame replayed ----------------------------
+
+@dataclass(frozen=True)
+class Plan:
+    """What a full update found, for the updates that only move this plane's control empties.
+
+    While nothing else changes (the depsgraph's updates are empties' transforms), the
+    plane, its settings, its binding frame and the Controls collection are as they were:
+    a replay reads the empties, multiplies and writes.  Names and session ids, not
+    Blender data, are kept (data goes stale on undo); a replay that finds any of them
+    changed, the plane in Edit Mode or its vertices changed outside, goes the full way.
+    """
+
+    spec: object
+    key: tuple
+    empty_names: tuple
+    empty_ids: tuple
+    controls_name: str
+    member_ids: tuple
+    frame_inverse: np.ndarray
+    fixed: np.ndarray | None
+    to_local: np.ndarray
+    to_local_bytes: bytes
+
+
+def _member_ids(collection) -> tuple:
+    return tuple(o.session_uid for o in collection.all_objects)
+
+
+def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) -> Plan | None:
+    """A plan for this plane's drags, or None where a replay could miss an input: a cage
+    method (the curve's points), a Depth (animated values), shape keys, a render."""
+    spec = frame_inputs.method_spec(settings)
+    controls = settings.controls
+    if spec.driven_by != CONTROLS or depths is not None or data.keys or controls is None or \
+            depsgraph.mode != "VIEWPORT":
+        return None
+    empties = _bound_empties(settings, data)
+    return Plan(
+        spec, key, tuple(e.name for e in empties), tuple(e.session_uid for e in empties), controls.name,
+        _member_ids(controls), _frame_now(settings, data, depsgraph)[1],
+        np.array(key[-1], bool) if spec.takes_control_rotation else None, to_local, to_local.tobytes(),
+    )
+
+
+def _planned_empties(plan: Plan, objects, collections):
+    """The plan's empties, or None when one was renamed, deleted, or Controls changed."""
+    collection = collections.get(plan.controls_name)
+    if collection is None or _member_ids(collection) != plan.member_ids:
+        return None
+    empties = [objects.get(name) for name in plan.empty_names]
+    if any(e is None or e.session_uid != uid for e, uid in zip(empties, plan.empty_ids)):
+        return None
+    return frame_inputs.Empties(empties)
+
+
+def _replay(obj, depsgraph) -> bool | None:
+    """The update of a plane whose control empties alone moved, by its plan; True if written,
+    False if nothing changed, None when the full update must run."""
+    import bpy
+
+    settings = obj.complex_deform
+    item = runtime.entry(obj.name, rest.bind_id(settings))
+    plan = item.plan
+    if plan is None or item.written is None or obj.mode == "EDIT" or depsgraph.mode != "VIEWPORT":
+        return None
+    empties = _planned_empties(plan, bpy.data.objects, bpy.data.collections)
+    if empties is None:
+        return None
+    mesh, data = obj.data, item.rest
+    if not np.array_equal(scene_io.mesh_positions(mesh), item.written):
+        return None  # changed outside: the full update says so
+    targets, derivatives, _ = _targets(settings, data, depsgraph, plan.frame_inverse, empties, plan.fixed, plan.spec)
+    signature = (plan.key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(),
+                 plan.to_local_bytes, None)
+    if signature == item.signature:
+        return False
+    deformer = runtime.deformer(item, plan.key, lambda: core.live(_frame_deformer(item, data, plan.key)))
+    moved = deformer.deform(targets, derivatives)
+    note = getattr(deformer, "message", "")
+    item.note = note[:1].upper() + note[1:]
+    positions = _mesh_local(item, plan.to_local, moved)
+    item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, None)
+    overlay.refresh(obj, item, plan.key, targets, derivatives, moved, deformer,
+                    lambda: build_deformer(data, plan.key, derivative=True))
+    item.signature = signature
     return True
 
 
@@ -506,8 +602,9 @@ def is_touched(obj, changed: set[int]) -> bool:
     return not changed.isdisjoint(frame_inputs.driver_ids(settings.cage, settings.controls))
 
 
-def update_scene(depsgraph, changed: set[int] | None = None) -> int:
-    """Update bound objects of the depsgraph's scene (only those touched by ``changed``); count written."""
+def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved: bool = False) -> int:
+    """Update bound objects of the depsgraph's scene (only those touched by ``changed``); count written.
+    ``only_empties_moved``: ``changed`` are empties' transforms alone (see ``update``)."""
     import bpy
 
     scene_objects = depsgraph.scene.objects
@@ -518,7 +615,7 @@ def update_scene(depsgraph, changed: set[int] | None = None) -> int:
                 continue
             if changed is not None and not is_touched(obj, changed):
                 continue
-            if update(obj, depsgraph):
+            if update(obj, depsgraph, only_empties_moved):
                 frame_inputs.note_written(obj)
                 written += 1
     return written

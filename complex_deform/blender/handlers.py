@@ -30,16 +30,23 @@ def _guarded(function):
     return run
 
 
-def _changed_ids(depsgraph) -> set[int]:
-    changed = set()
+def _changed_ids(depsgraph) -> tuple[set[int], bool]:
+    """Session ids of what the update changed, and whether it only moved empties (their
+    transforms, and the collections holding them): a drag of control empties."""
+    changed, only_empties_moved = set(), True
     for update in depsgraph.updates:
         original = update.id.original
         changed.add(original.session_uid)
-        if isinstance(original, bpy.types.Object) and original.type == "MESH":
-            # A bound object the registry does not know (duplicated, appended, redone).
-            if original.name not in runtime.bound_names(bpy.data.objects) and original.complex_deform.is_bound:
-                runtime.invalidate_registry()
-    return changed
+        if isinstance(original, bpy.types.Object):
+            if original.type != "EMPTY" or not update.is_updated_transform:
+                only_empties_moved = False  # (an empty turned reports geometry too: it has none to change)
+            if original.type == "MESH":
+                # A bound object the registry does not know (duplicated, appended, redone).
+                if original.name not in runtime.bound_names(bpy.data.objects) and original.complex_deform.is_bound:
+                    runtime.invalidate_registry()
+        elif not isinstance(original, bpy.types.Collection):
+            only_empties_moved = False
+    return changed, only_empties_moved
 
 
 @persistent
@@ -57,7 +64,10 @@ def _run_update(depsgraph, only_changed):
     if only_changed and frame_inputs.is_own_echo(depsgraph.updates):
         return  # the re-evaluation our last write asked for: none of the inputs moved
     with blas_threads.single_threaded():
-        evaluate.update_scene(depsgraph, _changed_ids(depsgraph) if only_changed else None)
+        if only_changed:
+            evaluate.update_scene(depsgraph, *_changed_ids(depsgraph))
+        else:
+            evaluate.update_scene(depsgraph)
 
 
 @persistent

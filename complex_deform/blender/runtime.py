@@ -32,10 +32,11 @@ class Entry:
     to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
     note: str = ""  # what the deformer said of the last frame (not an error), shown as a notice
     depth_weights: np.ndarray | None = None  # (m, p) core.depth.influence at the rest, once a Depth is set
+    plan: object = None  # evaluate.Plan: how the last full update can be replayed for a drag of empties
 
     def forget_last_write(self) -> None:
         """The next update recomputes and writes, whatever it wrote last."""
-        self.signature, self.showing_rest = None, False
+        self.signature, self.showing_rest, self.plan = None, False, None
 
 
 _entries: dict[str, Entry] = {}

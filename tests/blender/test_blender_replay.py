@@ -1,0 +1,129 @@
+"""A drag of control empties replays the last full update's plan (issue 13), and gives what the
+full update gives: every frame equals the source-tree core on targets read from the scene with
+mathutils, and anything else that changed with the drag (the plane, Controls, a name, the mesh,
+a Depth) sends the frame the full way, with its usual result or message."""
+
+import importlib
+
+import bpy
+import numpy as np
+import pytest
+
+import blender_scene as bs
+
+SPOTS = [(-0.7, -0.7, 0), (0.7, -0.7, 0), (0.0, 0.8, 0)]
+TIGHT = 2e-5  # float32 storage against the core in complex128
+
+
+def _full_updates(ext, monkeypatch) -> list:
+    """Calls of the full update are appended here."""
+    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
+    calls = []
+    real = evaluate._update
+    monkeypatch.setattr(evaluate, "_update", lambda *args: calls.append(1) or real(*args))
+    return calls
+
+
+def _bound(method="P2P", **params):
+    plane, cage = bs.grid(subdivisions=12), bs.bezier_circle(radius=1.8)
+    collection, empties = bs.empties(SPOTS)
+    reference = bs.Reference(plane, cage, method.lower(), cage=cage, controls=empties, **params)
+    assert bs.bind(plane, cage=cage, controls=collection, method=method) == {"FINISHED"}
+    bpy.context.view_layer.update()
+    return plane, collection, empties, reference
+
+
+def _world(empties):
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    return [e.evaluated_get(depsgraph).matrix_world.translation.copy() for e in empties]
+
+
+def _drag(empties, step):
+    empties[step % len(empties)].location.x += 0.05 * (1 + step)
+    empties[(step + 1) % len(empties)].location.y -= 0.03
+    bpy.context.view_layer.update()
+
+
+@pytest.mark.parametrize("method", ["P2P", "MLS_RIGID", "P2P_RIGID"])
+def test_a_drag_of_empties_is_replayed_and_equals_the_core(scene, ext, monkeypatch, method):
+    plane, _collection, empties, reference = _bound(method)
+    core_deformer = reference.deformer()  # P2P Rigid keeps state: driven through the same frames
+    full = _full_updates(ext, monkeypatch)
+    _drag(empties, 0)  # the first drag after bind: the plan is made by a full update
+    reference.expected(_world(empties), deformer=core_deformer)
+    made = len(full)
+    for step in range(1, 6):
+        _drag(empties, step)
+        expected = reference.expected(_world(empties), deformer=core_deformer)
+        assert np.abs(bs.positions(plane) - expected).max() < TIGHT, step
+    assert len(full) == made  # every later frame was a replay
+    assert plane.complex_deform.last_error == ""
+
+
+def test_a_fixed_rotation_set_between_drags_is_used_by_the_next_replay(scene, ext, monkeypatch):
+    plane, _collection, empties, reference = _bound("P2P")
+    _drag(empties, 0)
+    empties[2].complex_deform.rotation = "FIXED"  # its update refreshes the plane: a new plan
+    rest_axis = complex(1, 0)
+    fixed = bs.Reference(plane, plane, "p2p", cage=reference.cage, controls=empties,
+                         derivative_targets=np.array([False, False, True]))
+    fixed.frame, fixed.rest_xy, fixed.rest_normal = reference.frame, reference.rest_xy, reference.rest_normal
+    fixed.controls_xy, fixed.cage_xy = reference.controls_xy, reference.cage_xy
+    _drag(empties, 1)  # (with the echo of that refresh's write: a full update)
+    full = _full_updates(ext, monkeypatch)
+    empties[2].rotation_euler.z = 0.3
+    _drag(empties, 2)
+    column = empties[2].matrix_world.col[0]
+    expected = fixed.expected(_world(empties), np.array([complex(column.x, column.y) / rest_axis]))
+    assert not full and np.abs(bs.positions(plane) - expected).max() < TIGHT
+
+
+def test_a_drag_with_the_plane_moved_too_is_a_full_update(scene, ext, monkeypatch):
+    plane, _collection, empties, reference = _bound()
+    _drag(empties, 0)
+    full = _full_updates(ext, monkeypatch)
+    plane.location.x += 0.2
+    _drag(empties, 1)
+    assert full
+    assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT
+
+
+def test_a_renamed_empty_still_drives_the_plane(scene, ext, monkeypatch):
+    plane, _collection, empties, reference = _bound()
+    _drag(empties, 0)
+    full = _full_updates(ext, monkeypatch)
+    empties[1].name = "Hand"
+    _drag(empties, 1)
+    assert full  # the plan knew it by its old name: the full update matched it by pointer
+    assert plane.complex_deform.last_error == ""
+    assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT
+
+
+def test_an_empty_taken_out_of_controls_stops_the_replay_with_the_usual_message(scene, ext):
+    plane, collection, empties, _reference = _bound()
+    _drag(empties, 0)
+    before = bs.data_positions(plane)
+    collection.objects.unlink(empties[0])
+    bpy.context.scene.collection.objects.link(empties[0])
+    _drag(empties, 1)
+    assert "changed since bind" in plane.complex_deform.last_error
+    assert np.abs(bs.data_positions(plane) - before).max() == 0  # the last shape is kept
+
+
+def test_vertices_changed_outside_pause_the_plane_during_a_drag(scene, ext):
+    plane, _collection, empties, _reference = _bound()
+    _drag(empties, 0)
+    plane.data.vertices[0].co.z += 0.5  # a script, without telling the depsgraph
+    changed = bs.data_positions(plane)
+    _drag(empties, 1)
+    assert "changed outside Complex Deform" in plane.complex_deform.last_error
+    assert np.abs(bs.data_positions(plane) - changed).max() == 0  # the script's edit is kept
+
+
+def test_a_plane_with_a_depth_is_not_replayed(scene, ext, monkeypatch):
+    plane, _collection, empties, _reference = _bound()
+    empties[2].complex_deform.depth = 1.0
+    _drag(empties, 0)
+    full = _full_updates(ext, monkeypatch)
+    _drag(empties, 1)
+    assert full  # an animated Depth would not show in the empties' transforms
