@@ -3,7 +3,9 @@
     .venv/bin/python benchmarks/profile_frame.py [--method P2P] [--planes 1] [--repeat 300]
 
 The scene is ``bench_frames``' (4096-vertex planes, a 24-point cage, 6
-control empties in one Controls collection).  Each row calls one step the
+control empties in one Controls collection).  ``_replay`` is what a drag of
+the empties runs (the plan of the last full update, see ``evaluate.Plan``);
+the rows under ``_update`` are the full update's steps.  Each row calls one step the
 way the handler does, on the first plane, as often as ``--repeat`` says, and
 prints the median microseconds per call (median of 7 rounds).  "first plane
 of a pass" rows open a new pass each call, as a frame with one plane does
@@ -47,10 +49,18 @@ def steps(ext, obj, depsgraph) -> dict:
         item.forget_last_write()
         evaluate._update(obj, depsgraph)
 
+    plan = item.plan
+
+    def whole_replay():
+        item.signature, item.plan = None, plan  # (the last full update above made the plan again)
+        evaluate._replay(obj, depsgraph)
+
     return {
         "open and close a pass": (lambda: None, True),
         "_update, whole (first plane of a pass)": (whole_update, True),
         "_update, whole (next plane)": (whole_update, False),
+        "_replay, whole: a drag of the empties (first plane of a pass)": (whole_replay, True),
+        "_replay, whole (next plane)": (whole_replay, False),
         "  guards: Edit Mode, library, shared mesh, vertex count": (lambda: (
             obj.mode, ext.guards.linked_problem(obj), evaluate._shared_mesh_problem(obj), len(mesh.vertices)), False),
         "  read back the mesh (outside-change check)": (lambda: scene_io.mesh_positions(mesh), False),

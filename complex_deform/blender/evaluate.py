@@ -300,19 +300,20 @@ def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
     return item, item.rest
 
 
-def update(obj, depsgraph, only_empties_moved: bool = False) -> bool:
+def update(obj, depsgraph, edit: bool = False, only_empties_moved: bool = False) -> bool:
     """Deform ``obj`` for the current scene state; True if its vertices were written.
 
-    ``only_empties_moved``: the depsgraph's updates are transforms of empties alone
-    (a drag of controls), so the plan of the last full update can replay the frame.
-    Never raises: scene problems become the object's status (shown in the
-    panel), and the mesh keeps its last valid shape.
+    ``edit``: an update of the depsgraph (not a frame change), after which a full update
+    leaves a plan; ``only_empties_moved``: its updates are transforms of empties alone
+    (a drag of controls), so that plan can replay the frame.  Never raises: scene
+    problems become the object's status (shown in the panel), and the mesh keeps its
+    last valid shape.
     """
     name = obj.name
     try:
         written = _replay(obj, depsgraph) if only_empties_moved else None
         if written is None:
-            written = _update(obj, depsgraph)
+            written = _update(obj, depsgraph, edit)
         changed = runtime.set_status(name, "")
     except ARTIST_ERRORS as problem:
         written, changed = False, runtime.set_status(name, artist_message(problem))
@@ -435,7 +436,7 @@ def _shared_mesh_problem(obj) -> str | None:
             "make it single-user (Object > Relations > Make Single User > Object & Data)")
 
 
-def _update(obj, depsgraph) -> bool:
+def _update(obj, depsgraph, make_plan: bool = False) -> bool:
     settings = obj.complex_deform
     item, data = _rest_for(obj, settings)
     item.plan = None  # remade below after a write; a problem or a rest shape leaves none
@@ -487,7 +488,8 @@ def _update(obj, depsgraph) -> bool:
     overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
                     lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
-    item.plan = _plan(settings, data, key, depths, to_local, depsgraph)
+    if make_plan:  # (not on frame changes: playback updates in full, a plan would go unused)
+        item.plan = _plan(settings, data, key, depths, to_local, depsgraph)
     return True
 
 
@@ -615,7 +617,7 @@ def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved:
                 continue
             if changed is not None and not is_touched(obj, changed):
                 continue
-            if update(obj, depsgraph, only_empties_moved):
+            if update(obj, depsgraph, changed is not None, only_empties_moved):
                 frame_inputs.note_written(obj)
                 written += 1
     return written
