@@ -37,15 +37,7 @@ def _scene(planes: int):
     _collection, empties = frames_bench.make_controls(6)
     ours = [frames_bench.make_plane(VERTICES, f"Plane{index:02d}") for index in range(planes)]
     cage = frames_bench.make_cage(frames_bench.cage_outline(24), "POLY")
-    twin = frames_bench.make_plane(VERTICES, "MeshDeformPlane", 10.0)
-    prism = frames_bench.make_prism(frames_bench.evaluated_outline(cage), 10.0)
-    modifier = twin.modifiers.new("MeshDeform", "MESH_DEFORM")
-    modifier.object, modifier.precision = prism, 5
-    bpy.context.view_layer.objects.active = twin
-    bpy.ops.object.meshdeform_bind(modifier=modifier.name)
-    bpy.context.view_layer.update()
-    assert modifier.is_bound
-    return ours, empties, prism
+    return ours, empties, frames_bench.mesh_deform_twin(VERTICES, cage)
 
 
 def measure(planes: int, frames: int) -> tuple[float, float]:

@@ -123,6 +123,20 @@ def make_controls(count: int):
     return collection, empties
 
 
+def mesh_deform_twin(vertices: int, cage, x: float = 10.0):
+    """A plane at ``x`` (far from our cage: not inside it) with a Mesh Deform modifier bound at precision 5
+    to the cage's evaluated outline extruded into a prism; returns the prism (what its frames move)."""
+    twin = make_plane(vertices, "MeshDeformPlane", x)
+    prism = make_prism(evaluated_outline(cage), x)
+    modifier = twin.modifiers.new("MeshDeform", "MESH_DEFORM")
+    modifier.object, modifier.precision = prism, 5
+    bpy.context.view_layer.objects.active = twin
+    bpy.ops.object.meshdeform_bind(modifier=modifier.name)
+    bpy.context.view_layer.update()
+    assert modifier.is_bound
+    return prism
+
+
 def is_control_method(method: str) -> bool:
     return method.startswith(("P2P", "MLS"))
 
@@ -138,15 +152,7 @@ def build(case: Case):
         settings = plane.complex_deform
         settings.cage, settings.controls, settings.method = cage, collection, case.method
         assert bpy.ops.complex_deform.bind() == {"FINISHED"}, settings.last_error
-    twin_x = 10.0  # far from our cage: Mesh Deform's plane is not inside it
-    twin = make_plane(case.vertices, "MeshDeformPlane", twin_x)
-    prism = make_prism(evaluated_outline(cage), twin_x)
-    modifier = twin.modifiers.new("MeshDeform", "MESH_DEFORM")
-    modifier.object, modifier.precision = prism, 5
-    bpy.context.view_layer.objects.active = twin
-    bpy.ops.object.meshdeform_bind(modifier=modifier.name)
-    bpy.context.view_layer.update()
-    assert modifier.is_bound
+    prism = mesh_deform_twin(case.vertices, cage)
 
     if is_control_method(case.method):
         ours_points = [e.location for e in empties]
