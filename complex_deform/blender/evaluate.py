@@ -510,7 +510,7 @@ class Plan:
     key: tuple
     empty_names: tuple
     empty_ids: tuple
-    controls_name: str
+    inputs_ids: tuple  # the Controls collection's and the cage's (None without one)
     member_ids: tuple
     frame_inverse: np.ndarray
     fixed: np.ndarray | None
@@ -532,16 +532,22 @@ def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) ->
         return None
     empties = _bound_empties(settings, data)
     return Plan(
-        spec, key, tuple(e.name for e in empties), tuple(e.session_uid for e in empties), controls.name,
+        spec, key, tuple(e.name for e in empties), tuple(e.session_uid for e in empties), _inputs_ids(settings),
         _member_ids(controls), _frame_now(settings, data, depsgraph)[1],
         np.array(key[-1], bool) if spec.takes_control_rotation else None, to_local, to_local.tobytes(),
     )
 
 
-def _planned_empties(plan: Plan, objects, collections):
-    """The plan's empties, or None when one was renamed, deleted, or Controls changed."""
-    collection = collections.get(plan.controls_name)
-    if collection is None or _member_ids(collection) != plan.member_ids:
+def _inputs_ids(settings) -> tuple:
+    cage = settings.cage
+    return settings.controls.session_uid, None if cage is None else cage.session_uid
+
+
+def _planned_empties(plan: Plan, settings, objects):
+    """The plan's empties, or None when one was renamed, deleted, Controls' members changed, or
+    Controls or Cage were set to something else (a script may set them without telling the depsgraph)."""
+    if settings.controls is None or _inputs_ids(settings) != plan.inputs_ids or \
+            _member_ids(settings.controls) != plan.member_ids:
         return None
     empties = [objects.get(name) for name in plan.empty_names]
     if any(e is None or e.session_uid != uid for e, uid in zip(empties, plan.empty_ids)):
@@ -559,7 +565,7 @@ def _replay(obj, depsgraph) -> bool | None:
     plan = item.plan
     if plan is None or item.written is None or obj.mode == "EDIT" or depsgraph.mode != "VIEWPORT":
         return None
-    empties = _planned_empties(plan, bpy.data.objects, bpy.data.collections)
+    empties = _planned_empties(plan, settings, bpy.data.objects)
     if empties is None:
         return None
     mesh, data = obj.data, item.rest

@@ -127,3 +127,30 @@ def test_a_plane_with_a_depth_is_not_replayed(scene, ext, monkeypatch):
     full = _full_updates(ext, monkeypatch)
     _drag(empties, 1)
     assert full  # an animated Depth would not show in the empties' transforms
+
+
+CHANGES = {  # (plane, Controls, its empties, another collection, another curve, an empty outside Controls)
+    "Controls set to another collection": lambda plane, _c, _e, other, _curve, _x: plane.complex_deform.__setitem__(
+        "controls", other),
+    "Cage set to another curve": lambda plane, _c, _e, _other, curve, _x: plane.complex_deform.__setitem__(
+        "cage", curve),
+    "an object added to Controls": lambda _p, collection, _e, _other, _curve, extra: collection.objects.link(extra),
+    "an empty renamed": lambda _p, _c, empties, _other, _curve, _x: setattr(empties[1], "name", "Hand"),
+    "a vertex moved by a script": lambda plane, *_: plane.data.vertices[0].co.__setitem__(2, 0.5),
+}
+
+
+@pytest.mark.parametrize("change", CHANGES, ids=list(CHANGES))
+def test_a_replay_itself_refuses_a_plane_whose_inputs_changed(scene, ext, change):
+    """Whatever the depsgraph's updates say, a plan is checked against the plane's Controls and Cage,
+    the collection's members, the empties' names and the mesh before it is used (a script can
+    change these without the depsgraph seeing the plane)."""
+    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
+    plane, collection, empties, _reference = _bound()
+    other, _ = bs.empties([(0.1, 0.1, 0)], collection_name="Other")
+    curve, extra = bs.bezier_circle(radius=3.0), bpy.data.objects.new("Extra", None)
+    _drag(empties, 0)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    assert evaluate._replay(plane, depsgraph) is not None  # the plan is there and would be used
+    CHANGES[change](plane, collection, empties, other, curve, extra)
+    assert evaluate._replay(plane, depsgraph) is None
