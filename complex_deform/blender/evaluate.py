@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import core
-from ..core import bezier, depth, methods
+from ..core import bezier, depth, mesh_image, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
 from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
@@ -411,6 +411,12 @@ def refresh_users_of(empty, context) -> None:
             refresh(obj, context)
 
 
+def _plane_to_mesh(data: rest.Rest, to_local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The plane -> object-space map as ``(2, 3)`` rows for x and y, and the ``(m, 3)`` part that
+    does not move (each point's offset along the normal, and the translation)."""
+    return to_local[:3, :2].T, data.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
+
+
 def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
     """Deformed plane points -> float32 object-local positions.
 
@@ -420,8 +426,8 @@ def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
     """
     key = to_local.tobytes()
     if not item.to_local or item.to_local[0] != key:
-        fixed = item.rest.xyz[:, 2:3] * to_local[:3, 2] + to_local[:3, 3]
-        item.to_local = (key, to_local[:3, :2].T.astype(np.float32), fixed.astype(np.float32))
+        linear, fixed = _plane_to_mesh(item.rest, to_local)
+        item.to_local = (key, linear.astype(np.float32), fixed.astype(np.float32))
     _, xy_part, fixed = item.to_local
     xy = np.ascontiguousarray(moved, dtype=np.complex64).view(np.float32).reshape(-1, 2)
     return xy @ xy_part + fixed
@@ -577,15 +583,38 @@ def _replay(obj, depsgraph) -> bool | None:
     if signature == item.signature:
         return False
     deformer = runtime.deformer(item, plan.key, lambda: core.live(_frame_deformer(item, data, plan.key)))
-    moved = deformer.deform(targets, derivatives)
-    note = getattr(deformer, "message", "")
-    item.note = note[:1].upper() + note[1:]
-    positions = _mesh_local(item, plan.to_local, moved)
+    image = None if settings.show_distortion else _mesh_image(item, plan, deformer)
+    if image is not None:  # a matrix product: straight to the mesh's positions, nothing to say
+        positions, item.note = image.positions(deformer.input_vector(targets, derivatives)), ""
+    else:
+        moved = deformer.deform(targets, derivatives)
+        note = getattr(deformer, "message", "")
+        item.note = note[:1].upper() + note[1:]
+        positions = _mesh_local(item, plan.to_local, moved)
     item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, None)
-    overlay.refresh(obj, item, plan.key, targets, derivatives, moved, deformer,
-                    lambda: build_deformer(data, plan.key, derivative=True))
+    if image is None:
+        overlay.refresh(obj, item, plan.key, targets, derivatives, moved, deformer,
+                        lambda: build_deformer(data, plan.key, derivative=True))
     item.signature = signature
     return True
+
+
+def _mesh_image(item, plan: Plan, deformer):
+    """A matrix deformer composed with the plane -> mesh map (``core.mesh_image``), made at the
+    first replay of a plan and kept while the settings and the plane's pose are those; None for
+    the deformers that are not one small matrix product."""
+    matrix_deformer = getattr(deformer, "deformer", None)  # a LiveDeformer's
+    if matrix_deformer is None or not mesh_image.supports(matrix_deformer):
+        return None
+    key = (plan.key, plan.to_local_bytes)
+    cached = item.mesh_image
+    if cached and cached[0] == key and cached[1] is matrix_deformer:
+        return cached[2]
+    linear, fixed = _plane_to_mesh(item.rest, plan.to_local)
+    rest_inputs = matrix_deformer.input_vector(matrix_deformer.rest_targets)  # drags stay near the rest
+    image = mesh_image.MeshImage(matrix_deformer, linear, fixed, rest_inputs)
+    item.mesh_image = (key, matrix_deformer, image)
+    return image
 
 
 def _redraw() -> None:

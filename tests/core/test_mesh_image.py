@@ -1,0 +1,66 @@
+"""MeshImage: a linear deformer and an affine map into 3-D as one real product, against the
+deformer's own complex128 product carried through the affine map in float64."""
+
+import numpy as np
+import pytest
+
+from complex_deform.core import bind, mesh_image
+from complex_deform.core.mesh_image import MeshImage
+from polygons import blob, interior_points
+
+RNG = np.random.default_rng(5)
+CAGE = blob(24)
+POINTS = interior_points(RNG, CAGE, 1500)
+CONTROLS = POINTS[:6]
+CASES = {  # method, its cage, its controls, bind parameters
+    "p2p": (CAGE, CONTROLS, {}),
+    "p2p with a Fixed rotation": (CAGE, CONTROLS, {"derivative_targets": np.array([0, 0, 1, 0, 0, 0], bool)}),
+    "mls_similarity": (None, CONTROLS, {}),
+    "mls_affine": (None, CONTROLS, {}),  # a real matrix
+    "cauchy_green": (CAGE, None, {}),
+    "mean_value": (CAGE, None, {}),  # a real matrix
+}
+
+
+def _affine():
+    linear = RNG.normal(size=(2, 3))
+    constant = RNG.normal(size=(POINTS.size, 3))
+    return linear, constant
+
+
+@pytest.mark.parametrize("case", CASES, ids=list(CASES))
+@pytest.mark.parametrize("far", [0.0, 1e4 + 3e3j], ids=["near", "far from the origin"])
+def test_positions_equal_the_product_carried_through_the_affine_map(case, far):
+    cage, controls, params = CASES[case]
+    method = case.split()[0]
+    cage = None if cage is None else cage + far
+    controls = None if controls is None else controls + far
+    deformer = bind(method, cage, POINTS + far, controls, **params)
+    assert mesh_image.supports(deformer)
+    rest = deformer.rest_targets
+    linear, constant = _affine()
+    derivatives = np.ones(deformer.n_derivatives, complex) if deformer.n_derivatives else None
+    image = MeshImage(deformer, linear, constant, deformer.input_vector(rest, derivatives))
+    size = np.ptp(POINTS.real)
+    for _ in range(5):
+        targets = rest + 0.1 * size * (RNG.normal(size=rest.size) + 1j * RNG.normal(size=rest.size))
+        if derivatives is not None:
+            derivatives = np.exp(1j * RNG.normal(size=deformer.n_derivatives))
+        moved = deformer.deform(targets, derivatives).astype(np.complex128)
+        expected = moved.real[:, None] * linear[0] + moved.imag[:, None] * linear[1] + constant
+        got = image.positions(deformer.input_vector(targets, derivatives))
+        assert got.dtype == np.float32 and got.shape == (POINTS.size, 3)
+        scale = np.abs(linear).max() * size
+        # float32 storage (the deformer's own complex64 product is as far from complex128), and the
+        # float32 positions' own rounding where they are far from the origin
+        rounding = 2 * np.finfo(np.float32).eps * np.abs(expected).max()
+        assert np.abs(got - expected).max() < 2e-5 * scale + rounding, case
+
+
+def test_deformers_that_are_not_one_small_product_are_not_supported():
+    assert not mesh_image.supports(bind("p2p_rigid", CAGE, POINTS, CONTROLS))
+    assert not mesh_image.supports(bind("mls_rigid", None, POINTS, CONTROLS))
+    big = bind("cauchy_green", blob(200), interior_points(RNG, blob(200), 2000), compress=False)
+    assert not mesh_image.supports(big)  # 2000 x 200: W would be 9.6 MB
+    with pytest.raises(ValueError):
+        MeshImage(bind("p2p_rigid", CAGE, POINTS, CONTROLS), np.eye(2, 3), np.zeros(3), CONTROLS)
