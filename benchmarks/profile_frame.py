@@ -128,7 +128,9 @@ def main() -> None:
     def handler_all_planes():
         for plane in bpy.data.objects:
             if plane.name.startswith("Plane"):
-                ext.runtime.entry(plane.name, plane.complex_deform["cd_bind_id"]).forget_last_write()
+                entry = ext.runtime.entry(plane.name, plane.complex_deform["cd_bind_id"])
+                entry.forget_last_write()
+                entry.written = None  # the steps above wrote positions of their own: take the mesh as it is
         ext.evaluate.update_scene(depsgraph, None)
 
     print(f"{median_microseconds(handler_all_planes, False, ext.frame_inputs, depsgraph, args.repeat // 10):10.1f}"
@@ -139,6 +141,8 @@ def main() -> None:
         frames.append(bench_frames.timed_update())
     print(f"{1e6 * statistics.median(frames):10.1f}  a whole frame: the inputs moved, Blender evaluates, "
           "our handler writes (view_layer.update)")
+    problem = obj.complex_deform.last_error
+    assert not problem, problem  # a paused plane would time nothing
 
 
 if __name__ == "__main__":
