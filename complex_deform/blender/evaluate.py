@@ -603,8 +603,8 @@ def _mesh_image(item, plan: Plan, deformer):
     """A matrix deformer composed with the plane -> mesh map (``core.mesh_image``), made at the
     first replay of a plan and kept while the settings and the plane's pose are those; None for
     the deformers that are not one small matrix product."""
-    matrix_deformer = getattr(deformer, "deformer", None)  # a LiveDeformer's
-    if matrix_deformer is None or not mesh_image.supports(matrix_deformer):
+    matrix_deformer = deformer.deformer if isinstance(deformer, core.LiveDeformer) else deformer
+    if not mesh_image.supports(matrix_deformer):  # (also a real matrix: the MLS Affine baseline)
         return None
     key = (plan.key, plan.to_local_bytes)
     cached = item.mesh_image

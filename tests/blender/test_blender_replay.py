@@ -44,7 +44,7 @@ def _drag(empties, step):
     bpy.context.view_layer.update()
 
 
-@pytest.mark.parametrize("method", ["P2P", "MLS_RIGID", "P2P_RIGID"])
+@pytest.mark.parametrize("method", ["P2P", "MLS_AFFINE", "MLS_RIGID", "P2P_RIGID"])
 def test_a_drag_of_empties_is_replayed_and_equals_the_core(scene, ext, monkeypatch, method):
     plane, _collection, empties, reference = _bound(method)
     core_deformer = reference.deformer()  # P2P Rigid keeps state: driven through the same frames
