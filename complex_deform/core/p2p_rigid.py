@@ -43,6 +43,7 @@ turns Fixed controls keeps the pins' positions and holds back the turn
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -203,6 +204,19 @@ class FrameStatus:
     def held_back(self) -> bool:
         """Something asked for was not done: the pose, or part of a Fixed turn."""
         return self.step < 1.0 or self.turn < 1.0
+
+
+class Attempt(NamedTuple):
+    """One frame's solve, not yet accepted (``RigidP2P._attempt``)."""
+
+    t: np.ndarray  # the right-hand side: targets less their mean, then derivative targets
+    shift: complex  # the targets' mean
+    x: np.ndarray
+    phi_samples: np.ndarray
+    energies: list
+    converged: bool
+    step: float  # the fold-free fraction of the way to ``x`` (``_fold_check``)
+    commit: Callable
 
 
 @dataclass(frozen=True)
@@ -534,14 +548,19 @@ class RigidP2P:
             self._references.append(x_step)
         return self._fold_step(a0, b0, a1, b1), commit
 
-    def _attempt(self, targets, derivatives):
-        """One frame's solve for these inputs, not yet accepted: ``(t, shift, x, Phi' at the
-        samples, energies, converged, step, commit)``, ``step`` as ``_fold_check``'s."""
+    @staticmethod
+    def _right_hand_side(targets, derivatives):
+        """The targets less their mean (the map is translation-equivariant), then the derivative
+        targets; and that mean."""
         shift = targets.mean()
-        t = np.concatenate([targets - shift, derivatives]).astype(complex)
+        return np.concatenate([targets - shift, derivatives]).astype(complex), shift
+
+    def _attempt(self, targets, derivatives) -> Attempt:
+        """One frame's solve for these inputs, not yet accepted."""
+        t, shift = self._right_hand_side(targets, derivatives)
         x, phi_samples, energies, converged = self._iterate(t)
         x[:self.cage.n] += shift  # solved relative to the targets' mean (C 1 = 1), stored absolute
-        return (t, shift, x, phi_samples, energies, converged) + self._fold_check(x)
+        return Attempt(t, shift, x, phi_samples, energies, converged, *self._fold_check(x))
 
     def _held_turn(self, targets, derivatives):
         """When turning the Fixed controls folds the map: the largest fraction of their turn
@@ -553,14 +572,16 @@ class RigidP2P:
         trial = self.status.turn if self.status.turn < 1.0 else 0.5
         for _ in range(TURN_BISECTIONS):
             attempt = self._attempt(targets, _partial_turn(rest, derivatives, trial))
-            if attempt[6] == 1.0:
+            if attempt.step == 1.0:
                 low, found = trial, (trial, attempt)
+            elif trial == 0.0:
+                return None  # (the last frame kept no turn: halving it again solves the same)
             else:
                 high = trial
             trial = 0.5 * (low + high)
-        if found is None and low == 0.0:
+        if found is None:
             attempt = self._attempt(targets, rest)
-            found = (0.0, attempt) if attempt[6] == 1.0 else None
+            found = (0.0, attempt) if attempt.step == 1.0 else None
         return found
 
     def solve(self, targets, derivatives):
@@ -576,29 +597,28 @@ class RigidP2P:
         if self.controls.size == 0:
             self.status = FrameStatus()
             return self._positions
-        shift = targets.mean()
-        t = np.concatenate([targets - shift, derivatives]).astype(complex)
+        t, shift = self._right_hand_side(targets, derivatives)
         if (self._t is not None and self.status.converged and not self.status.held_back
                 and shift == self._shift and np.array_equal(t, self._t)):
             return self._positions  # the same frame again (a redraw, a paused playback)
         attempt = self._attempt(targets, derivatives)
         turn = 1.0
-        if attempt[6] < 1.0 and np.any(np.angle(derivatives) != 0.0):
+        if attempt.step < 1.0 and np.any(np.angle(derivatives) != 0.0):
             held = self._held_turn(targets, derivatives)
             if held is not None:
                 turn, attempt = held
-        t_used, shift, x, phi_samples, energies, converged, step, commit = attempt
-        x = self._toward(x, step)
-        commit(x, step)
+        step, phi_samples, energies = attempt.step, attempt.phi_samples, attempt.energies
+        x = self._toward(attempt.x, step)
+        attempt.commit(x, step)
         if step < 1.0:
             phi_samples = self._phi_samples + step * (phi_samples - self._phi_samples)
         if step > 0.0:  # (at 0 the shape is the last one: nothing to evaluate)
             self._positions = self._evaluate_positions(x)
         self._x, self._phi_samples = x, phi_samples
-        self._targets = self._targets + step * (t_used[:targets.size] - self._targets)
+        self._targets = self._targets + step * (attempt.t[:targets.size] - self._targets)
         self._t, self._shift = t, shift
         message = FOLD_MESSAGE if step < 1.0 else TURN_MESSAGE if turn < 1.0 else ""
-        self.status = FrameStatus(len(energies), energies, converged, step, message, turn)
+        self.status = FrameStatus(len(energies), energies, attempt.converged, step, message, turn)
         return self._positions
 
     def _evaluate_positions(self, x):
