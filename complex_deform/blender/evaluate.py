@@ -482,18 +482,7 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
     key, targets, derivatives, to_local, depths, signature = _frame_state(obj, settings, item, depsgraph)
     if signature == item.signature:
         return False
-    # Live: an edit that moves a few cage points or empties costs a few columns.
-    deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
-    moved = deformer.deform(targets, derivatives)
-    note = getattr(deformer, "message", "")
-    item.note = note[:1].upper() + note[1:]
-    positions = _mesh_local(item, to_local, moved)
-    if depths is not None:
-        positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
-    item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
-    overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
-                    lambda: build_deformer(data, key, derivative=True))
-    item.signature = signature
+    _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=depths, source=source)
     if make_plan:  # (not on frame changes: playback updates in full, a plan would go unused)
         item.plan = _plan(settings, data, key, depths, to_local, depsgraph)
     return True
@@ -582,21 +571,32 @@ def _replay(obj, depsgraph) -> bool | None:
                  plan.to_local_bytes, None)
     if signature == item.signature:
         return False
-    deformer = runtime.deformer(item, plan.key, lambda: core.live(_frame_deformer(item, data, plan.key)))
-    image = None if settings.show_distortion else _mesh_image(item, plan, deformer)
+    _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan)
+    return True
+
+
+def _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=None, source=None,
+                 plan=None) -> None:
+    """Deform, write the mesh and its overlay, and remember the frame: the end of a full update
+    and of a replay (``plan``: a matrix deformer's frame may then go through its mesh image)."""
+    data, mesh = item.rest, obj.data
+    # Live: an edit that moves a few cage points or empties costs a few columns.
+    deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
+    image = None if plan is None or obj.complex_deform.show_distortion else _mesh_image(item, plan, deformer)
     if image is not None:  # a matrix product: straight to the mesh's positions, nothing to say
         positions, item.note = image.positions(deformer.input_vector(targets, derivatives)), ""
     else:
         moved = deformer.deform(targets, derivatives)
         note = getattr(deformer, "message", "")
         item.note = note[:1].upper() + note[1:]
-        positions = _mesh_local(item, plan.to_local, moved)
-    item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, None)
-    if image is None:
-        overlay.refresh(obj, item, plan.key, targets, derivatives, moved, deformer,
-                        lambda: build_deformer(data, plan.key, derivative=True))
+        positions = _mesh_local(item, to_local, moved)
+    if depths is not None:
+        positions += _depth_offsets(mesh, item, depths)[:, None] * to_local[:3, 2].astype(np.float32)
+    item.written = scene_io.write_positions(mesh, positions, data.keys, data.positions, source)
+    if image is None:  # (with an image the overlay is off)
+        overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
+                        lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
-    return True
 
 
 def _mesh_image(item, plan: Plan, deformer):
