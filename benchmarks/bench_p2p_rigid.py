@@ -62,13 +62,15 @@ class Pose:
         return grid_inside(self.cage, h)
 
 
+FIGURE_OUTLINE = [0, 2, 2 + 1.2j, 5 + 1.2j, 5 + 1.8j, 2 + 1.8j, 2 + 2j, 2j]  # a 2 x 2 body, a 3 x 0.6 arm
+
+
 def figure_arm() -> Pose:
     """A body with a long arm, the arm swung 90 degrees up about the shoulder."""
     controls = np.array([0.5 + 0.5j, 1.5 + 0.5j, 0.5 + 1.5j, 1.5 + 1.5j, 3.5 + 1.5j, 4.7 + 1.5j])
     targets = controls.copy()
     targets[4:] = turn(controls[4:], 2 + 1.5j, np.pi / 2)
-    outline = [0, 2, 2 + 1.2j, 5 + 1.2j, 5 + 1.8j, 2 + 1.8j, 2 + 2j, 2j]
-    return Pose("limb swung 90 deg", outline, 0.15, controls, targets)
+    return Pose("limb swung 90 deg", FIGURE_OUTLINE, 0.15, controls, targets)
 
 
 def stretched_bar(factor: float = 1.25) -> Pose:
@@ -96,8 +98,7 @@ def arm_pulled(factor: float = 1.25) -> Pose:
     shoulder = 2 + 1.5j
     targets = pose.controls.copy()
     targets[4:] = shoulder + factor * (pose.controls[4:] - shoulder)
-    outline = [0, 2, 2 + 1.2j, 5 + 1.2j, 5 + 1.8j, 2 + 1.8j, 2 + 2j, 2j]
-    return Pose("arm pulled 25 % longer", outline, 0.15, pose.controls, targets)
+    return Pose("arm pulled 25 % longer", FIGURE_OUTLINE, 0.15, pose.controls, targets)
 
 
 POSES = (figure_arm, stretched_bar, mermaid_fin)
