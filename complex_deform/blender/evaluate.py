@@ -460,10 +460,9 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
         raise Fault(f"the mesh now has {len(mesh.vertices)} vertices but was bound with {data.n_vertices}: "
                     "Unbind (restores the rest shape as far as possible), then Bind")
     source = _deformation_input(mesh, data.positions, data.keys)
-    current = scene_io.mesh_positions(mesh)
     if item.written is None:
-        item.written = current  # after a reload or undo the mesh shows the deformer's last write
-    elif not np.array_equal(current, item.written):
+        item.written = scene_io.mesh_positions(mesh)  # after a reload or undo the mesh shows the deformer's last write
+    elif not scene_io.shows(mesh, item.written):
         raise Fault(f"paused: the vertices of '{obj.name}' were changed outside Complex Deform (an applied "
                     "modifier or a script); they are kept as they are. Unbind (restores the rest shape) "
                     "or Rebind to deform again")
@@ -501,20 +500,15 @@ class Plan:
     changed, the plane in Edit Mode or its vertices changed outside, goes the full way.
     """
 
-    spec: object
     key: tuple
     empty_names: tuple
     empty_ids: tuple
     inputs_ids: tuple  # the Controls collection's and the cage's (None without one)
     member_ids: tuple
     frame_inverse: np.ndarray
-    fixed: np.ndarray | None
     to_local: np.ndarray
     to_local_bytes: bytes
-
-
-def _member_ids(collection) -> tuple:
-    return tuple(o.session_uid for o in collection.all_objects)
+    drag_key: tuple  # frame_inputs.drag_key
 
 
 def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) -> Plan | None:
@@ -526,10 +520,12 @@ def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) ->
             depsgraph.mode != "VIEWPORT":
         return None
     empties = _bound_empties(settings, data)
+    empty_ids, frame_inverse = tuple(e.session_uid for e in empties), _frame_now(settings, data, depsgraph)[1]
+    fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
     return Plan(
-        spec, key, tuple(e.name for e in empties), tuple(e.session_uid for e in empties), _inputs_ids(settings),
-        _member_ids(controls), _frame_now(settings, data, depsgraph)[1],
-        np.array(key[-1], bool) if spec.takes_control_rotation else None, to_local, to_local.tobytes(),
+        key, tuple(e.name for e in empties), empty_ids, _inputs_ids(settings),
+        frame_inputs.member_ids(controls), frame_inverse, to_local, to_local.tobytes(),
+        frame_inputs.drag_key(empty_ids, frame_inverse, fixed, data.axes),
     )
 
 
@@ -541,13 +537,10 @@ def _inputs_ids(settings) -> tuple:
 def _planned_empties(plan: Plan, settings, objects):
     """The plan's empties, or None when one was renamed, deleted, Controls' members changed, or
     Controls or Cage were set to something else (a script may set them without telling the depsgraph)."""
-    if settings.controls is None or _inputs_ids(settings) != plan.inputs_ids or \
-            _member_ids(settings.controls) != plan.member_ids:
+    if settings.controls is None or _inputs_ids(settings) != plan.inputs_ids:
         return None
-    empties = [objects.get(name) for name in plan.empty_names]
-    if any(e is None or e.session_uid != uid for e, uid in zip(empties, plan.empty_ids)):
-        return None
-    return frame_inputs.Empties(empties)
+    return frame_inputs.planned_empties(settings.controls, plan.member_ids, plan.empty_names, plan.empty_ids,
+                                        objects)
 
 
 def _replay(obj, depsgraph) -> bool | None:
@@ -563,28 +556,33 @@ def _replay(obj, depsgraph) -> bool | None:
     empties = _planned_empties(plan, settings, bpy.data.objects)
     if empties is None:
         return None
-    mesh, data = obj.data, item.rest
-    if not np.array_equal(scene_io.mesh_positions(mesh), item.written):
-        return None  # changed outside: the full update says so
-    targets, derivatives, _ = _targets(settings, data, depsgraph, plan.frame_inverse, empties, plan.fixed, plan.spec)
+    if not scene_io.shows(obj.data, item.written):
+        return None  # changed outside (a script need not tell the depsgraph): the full update says so
+    read = frame_inputs.drag_inputs(plan.drag_key, empties, depsgraph, plan.frame_inverse, item.rest.axes)
+    if read is None:
+        return None  # an empty not evaluated here, or out of range: the full update says which
+    targets, derivatives, inputs = read
     signature = (plan.key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(),
                  plan.to_local_bytes, None)
     if signature == item.signature:
         return False
-    _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan)
+    _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan, inputs=inputs)
     return True
 
 
 def _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=None, source=None,
-                 plan=None) -> None:
+                 plan=None, inputs=None) -> None:
     """Deform, write the mesh and its overlay, and remember the frame: the end of a full update
-    and of a replay (``plan``: a matrix deformer's frame may then go through its mesh image)."""
+    and of a replay (``plan``: a matrix deformer's frame may then go through its mesh image, on
+    ``inputs``, the input vector of ``targets`` and ``derivatives`` if the caller has it)."""
     data, mesh = item.rest, obj.data
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
     image = None if plan is None or obj.complex_deform.show_distortion else _mesh_image(item, plan, deformer)
     if image is not None:  # a matrix product: straight to the mesh's positions, nothing to say
-        positions, item.note = image.positions(deformer.input_vector(targets, derivatives)), ""
+        if inputs is None or inputs.size != deformer.n_targets + deformer.n_derivatives:
+            inputs = deformer.input_vector(targets, derivatives)
+        positions, item.note = image.positions(inputs), ""
     else:
         moved = deformer.deform(targets, derivatives)
         note = getattr(deformer, "message", "")

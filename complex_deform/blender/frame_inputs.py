@@ -23,6 +23,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from ..core import methods
+from ..core.binding import TARGET_LIMIT
 from . import rest, scene_io
 
 _pass: dict | None = None  # reads of the current update_scene pass, keyed by what was read
@@ -128,6 +129,24 @@ def membership_problem(empties: Empties, names: list[str], collection) -> str:
     return _memo(key, None, read)
 
 
+def member_ids(collection) -> tuple:
+    """Session ids of every object in ``collection`` (and its children), in order."""
+    return tuple(o.session_uid for o in collection.all_objects)
+
+
+def planned_empties(collection, members: tuple, names: tuple, ids: tuple, objects) -> Empties | None:
+    """The empties named ``names`` if they still have the session ``ids`` and ``collection`` still holds
+    exactly ``members``, else None; once per pass for the planes that share a plan's empties."""
+    def read():
+        if member_ids(collection) != members:
+            return None
+        empties = [objects.get(name) for name in names]
+        if any(e is None or e.session_uid != uid for e, uid in zip(empties, ids)):
+            return None
+        return Empties(empties)
+    return _memo(("planned", collection.session_uid, members, names, ids), None, read)
+
+
 def empties_key(empties) -> tuple:
     if isinstance(empties, Empties):
         return empties.key
@@ -137,6 +156,43 @@ def empties_key(empties) -> tuple:
 def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     """``scene_io.empties_world``, once per pass for the same empties."""
     return _memo(empties_key(empties), depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
+
+
+def drag_key(empty_ids: tuple, frame_inverse: np.ndarray, fixed, rest_axes: np.ndarray) -> tuple:
+    """What ``drag_inputs`` depends on besides the scene: a plan keeps it (made once, not per frame)."""
+    return ("drag inputs", empty_ids, frame_inverse.tobytes(), () if fixed is None else tuple(fixed.tolist()),
+            rest_axes.tobytes())
+
+
+def drag_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.ndarray, rest_axes: np.ndarray):
+    """A replay's targets, derivative targets (None without a Fixed control) and the deformer's input
+    vector (both, in that order), as ``_targets`` and ``Deformer.input_vector`` give them; None when an
+    empty is not evaluated here or a value is out of range (the full update says which).  ``key``:
+    ``drag_key`` of the ``empties``' ids, ``frame_inverse``, the Fixed flags and ``rest_axes``.  Once
+    per pass for planes that share them.
+
+    Python floats, not NumPy: six empties are a few dozen multiplications, where each NumPy call
+    costs more than all of them (the matrices hold float32, so float64 here loses nothing)."""
+    fixed = key[3]  # (see drag_key)
+
+    def read():
+        (r00, r01, r02, t0), (r10, r11, r12, t1) = frame_inverse[:2].tolist()
+        targets, turns = [], []
+        for empty, rest_axis, is_fixed in zip(empties, rest_axes.tolist(), fixed or (False,) * len(empties)):
+            evaluated = empty.evaluated_get(depsgraph)
+            if not evaluated.is_evaluated:
+                return None
+            (x0, x1, x2, x), (y0, y1, y2, y), (z0, z1, z2, z), _ = evaluated.matrix_world
+            targets.append(complex(r00 * x + r01 * y + r02 * z + t0, r10 * x + r11 * y + r12 * z + t1))
+            if is_fixed:  # its X axis in the frame, against the one at bind
+                turns.append(complex(r00 * x0 + r01 * y0 + r02 * z0, r10 * x0 + r11 * y0 + r12 * z0) / rest_axis)
+        values = targets + turns
+        if not all(abs(value) <= TARGET_LIMIT for value in values):  # (also False for NaN)
+            return None
+        inputs = np.array(values, np.complex128)
+        return inputs[:len(targets)], inputs[len(targets):] if turns else None, inputs
+
+    return _memo(key, depsgraph, read)
 
 
 def rotations_fixed(empties) -> tuple[bool, ...]:

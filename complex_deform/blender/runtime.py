@@ -66,7 +66,9 @@ def deformer(item: Entry, key: tuple, build) -> "core.Deformer":
 
 def set_status(name: str, message: str) -> bool:
     """Record ``message`` for ``name``; True when it changed (so the UI should redraw)."""
-    item = _entries.setdefault(name, Entry())
+    item = _entries.get(name)
+    if item is None:  # (not setdefault: that would build an Entry on every call)
+        item = _entries[name] = Entry()
     changed = item.status != message
     item.status = message
     return changed

@@ -240,6 +240,28 @@ def mesh_positions(mesh) -> np.ndarray:
     return co.reshape(-1, 3)
 
 
+def shows(mesh, positions: np.ndarray) -> bool:
+    """True when ``mesh`` holds exactly ``positions`` (``(m, 3)`` float32, bit for bit): read into a kept
+    buffer and compared as bytes, a third of ``mesh_positions`` and ``np.array_equal``."""
+    if len(mesh.vertices) != positions.shape[0]:
+        return False
+    buffer = _read_buffer(positions.size)
+    mesh.attributes["position"].data.foreach_get("vector", buffer)
+    return buffer.tobytes() == np.ascontiguousarray(positions, np.float32).tobytes()
+
+
+_buffers: dict[int, np.ndarray] = {}
+
+
+def _read_buffer(size: int) -> np.ndarray:
+    found = _buffers.get(size)
+    if found is None:
+        if len(_buffers) >= 64:
+            _buffers.clear()
+        found = _buffers[size] = np.empty(size, np.float32)
+    return found
+
+
 def shape_key_positions(mesh) -> dict[str, np.ndarray]:
     keys = mesh.shape_keys
     if keys is None:

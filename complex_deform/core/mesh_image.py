@@ -6,9 +6,9 @@ object space (``a``, ``b``: 3-vectors; ``c``: per point).  Done in turn that
 is a complex product, a complex128 result, a float32 copy and a second small
 product: a dozen NumPy calls, which cost more than the arithmetic on small
 meshes.  ``T`` is real-linear and so is ``u -> M u``, so their composition
-is one real ``(3m, 2k)`` matrix ``W`` on ``[Re u, Im u]``::
+is one real ``(3m, 2k)`` matrix ``W`` on the inputs' parts ``(Re u_1, Im u_1, Re u_2, ...)``::
 
-    T(M u) = W [Re(u - u0); Im(u - u0)] + T(M u0)
+    T(M u) = W parts(u - u0) + T(M u0)
 
 built once.  ``u0`` (the inputs when it is built) keeps the float32 product
 small: its image is computed by the deformer's own product in float64, so a
@@ -52,14 +52,18 @@ class MeshImage:
             real = matrix.astype(np.float64)
             on_x, on_y = real[:, None, :] * a[None, :, None], real[:, None, :] * b[None, :, None]
         m, k = matrix.shape
-        self.weights = np.concatenate([on_x, on_y], axis=2).reshape(3 * m, 2 * k).astype(np.float32)
+        # Stored as W's transpose with x and y of each input interleaved, (2k, 3m): the product is
+        # then 2k long rows scaled and added, which reads memory in order (W itself, 12 floats a
+        # row, is 3x slower), and the inputs' change is a view of complex numbers as float pairs.
+        interleaved = np.stack([on_x, on_y], axis=3).reshape(3 * m, 2 * k)
+        self.weights_t = np.ascontiguousarray(interleaved.T, dtype=np.float32)
         self.reference = np.asarray(reference, np.complex128).copy()
         moved = deformer.product(self.reference)
         base = moved.real[:, None] * a + moved.imag[:, None] * b + np.asarray(constant, np.float64)
         self.base = base.astype(np.float32).ravel()
 
     def positions(self, inputs: np.ndarray) -> np.ndarray:
-        change = inputs - self.reference
-        out = self.weights @ np.concatenate([change.real, change.imag]).astype(np.float32)
+        change = (np.asarray(inputs, np.complex128) - self.reference).view(np.float64)  # x0, y0, x1, y1, ...
+        out = change.astype(np.float32) @ self.weights_t
         out += self.base
         return out.reshape(-1, 3)

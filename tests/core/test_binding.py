@@ -111,7 +111,7 @@ def test_points_a_rounding_error_outside_get_the_boundary_value(method):
 def test_a_clockwise_cage_stores_a_contiguous_matrix_in_caller_order():
     clockwise = CAGE[::-1]
     deformer = bind("cauchy_green", clockwise, POINTS, dtype=np.complex128)
-    assert deformer.matrix.flags.c_contiguous  # no strided copy per frame
+    assert deformer.matrix.flags.f_contiguous  # column-major (see Deformer), not a reversed view
     expected = bind("cauchy_green", CAGE, POINTS, dtype=np.complex128).matrix[:, ::-1]
     assert np.array_equal(deformer.matrix, expected)
 
