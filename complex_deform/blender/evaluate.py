@@ -274,6 +274,11 @@ def _targets(settings, data: rest.Rest, depsgraph, frame_inverse, empties, fixed
             raise Fault(f"the cage '{cage.name}' now has {points.shape[0]} points but was bound with "
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
         return frame_inputs.in_frame(("cage", cage.session_uid), depsgraph, frame_inverse, points), None, None
+    key = frame_inputs.control_inputs_key(frame_inputs.empties_key(empties)[1], frame_inverse, fixed, data.axes)
+    read = frame_inputs.control_inputs(key, empties, depsgraph, frame_inverse, data.axes)
+    if read is not None:
+        return read[0], read[1], None
+    # An empty is not evaluated here, or out of range: the reads that say which.
     locations, matrices = frame_inputs.empties_world(empties, depsgraph)
     targets = frame_inputs.in_frame(frame_inputs.empties_key(empties), depsgraph, frame_inverse, locations)
     if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
@@ -508,7 +513,7 @@ class Plan:
     frame_inverse: np.ndarray
     to_local: np.ndarray
     to_local_bytes: bytes
-    drag_key: tuple  # frame_inputs.drag_key
+    inputs_key: tuple  # frame_inputs.control_inputs_key
 
 
 def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) -> Plan | None:
@@ -525,7 +530,7 @@ def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) ->
     return Plan(
         key, tuple(e.name for e in empties), empty_ids, _inputs_ids(settings),
         frame_inputs.member_ids(controls), frame_inverse, to_local, to_local.tobytes(),
-        frame_inputs.drag_key(empty_ids, frame_inverse, fixed, data.axes),
+        frame_inputs.control_inputs_key(empty_ids, frame_inverse, fixed, data.axes),
     )
 
 
@@ -558,7 +563,7 @@ def _replay(obj, depsgraph) -> bool | None:
         return None
     if not scene_io.shows(obj.data, item.written):
         return None  # changed outside (a script need not tell the depsgraph): the full update says so
-    read = frame_inputs.drag_inputs(plan.drag_key, empties, depsgraph, plan.frame_inverse, item.rest.axes)
+    read = frame_inputs.control_inputs(plan.inputs_key, empties, depsgraph, plan.frame_inverse, item.rest.axes)
     if read is None:
         return None  # an empty not evaluated here, or out of range: the full update says which
     targets, derivatives, inputs = read
@@ -578,7 +583,14 @@ def _write_frame(obj, item, key, targets, derivatives, to_local, signature, dept
     data, mesh = item.rest, obj.data
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
-    image = None if plan is None or obj.complex_deform.show_distortion else _mesh_image(item, plan, deformer)
+    image = None
+    if not obj.complex_deform.show_distortion:
+        # Made for a drag, a first frame, or a full update that meets the settings and the plane's pose
+        # of the last frame again (playback); not while those change every frame (a build costs many
+        # frames).  (Its float32 rounding differs from the other path's, by 1e-7 of the size.)
+        last = item.signature
+        steady = last is None or (last[0] == key and last[3] == signature[3])
+        image = _mesh_image(item, key, to_local, signature[3], deformer, build=plan is not None or steady)
     if image is not None:  # a matrix product: straight to the mesh's positions, nothing to say
         if inputs is None or inputs.size != deformer.n_targets + deformer.n_derivatives:
             inputs = deformer.input_vector(targets, derivatives)
@@ -597,18 +609,20 @@ def _write_frame(obj, item, key, targets, derivatives, to_local, signature, dept
     item.signature = signature
 
 
-def _mesh_image(item, plan: Plan, deformer):
-    """A matrix deformer composed with the plane -> mesh map (``core.mesh_image``), made at the
-    first replay of a plan and kept while the settings and the plane's pose are those; None for
-    the deformers that are not one small matrix product."""
+def _mesh_image(item, key: tuple, to_local: np.ndarray, to_local_bytes: bytes, deformer, build: bool):
+    """A matrix deformer composed with the plane -> mesh map (``core.mesh_image``) for settings ``key``
+    and the plane's pose ``to_local``: the kept one, else (``build``) a new one; None for the deformers
+    that are not one small matrix product."""
     matrix_deformer = deformer.deformer if isinstance(deformer, core.LiveDeformer) else deformer
     if not mesh_image.supports(matrix_deformer):  # (also a real matrix: the MLS Affine baseline)
         return None
-    key = (plan.key, plan.to_local_bytes)
+    key = (key, to_local_bytes)
     cached = item.mesh_image
     if cached and cached[0] == key and cached[1] is matrix_deformer:
         return cached[2]
-    linear, fixed = _plane_to_mesh(item.rest, plan.to_local)
+    if not build:
+        return None
+    linear, fixed = _plane_to_mesh(item.rest, to_local)
     rest_inputs = matrix_deformer.input_vector(matrix_deformer.rest_targets)  # drags stay near the rest
     image = mesh_image.MeshImage(matrix_deformer, linear, fixed, rest_inputs)
     item.mesh_image = (key, matrix_deformer, image)

@@ -158,22 +158,22 @@ def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
     return _memo(empties_key(empties), depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
 
 
-def drag_key(empty_ids: tuple, frame_inverse: np.ndarray, fixed, rest_axes: np.ndarray) -> tuple:
-    """What ``drag_inputs`` depends on besides the scene: a plan keeps it (made once, not per frame)."""
-    return ("drag inputs", empty_ids, frame_inverse.tobytes(), () if fixed is None else tuple(fixed.tolist()),
+def control_inputs_key(empty_ids: tuple, frame_inverse: np.ndarray, fixed, rest_axes: np.ndarray) -> tuple:
+    """What ``control_inputs`` depends on besides the scene (a replay's plan keeps it)."""
+    return ("control inputs", empty_ids, frame_inverse.tobytes(), () if fixed is None else tuple(fixed.tolist()),
             rest_axes.tobytes())
 
 
-def drag_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.ndarray, rest_axes: np.ndarray):
-    """A replay's targets, derivative targets (None without a Fixed control) and the deformer's input
-    vector (both, in that order), as ``_targets`` and ``Deformer.input_vector`` give them; None when an
-    empty is not evaluated here or a value is out of range (the full update says which).  ``key``:
-    ``drag_key`` of the ``empties``' ids, ``frame_inverse``, the Fixed flags and ``rest_axes``.  Once
+def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.ndarray, rest_axes: np.ndarray):
+    """Control empties' targets, derivative targets (None without a Fixed control) and the deformer's
+    input vector (both, in that order, as ``Deformer.input_vector`` has them) in a binding's frame;
+    None when an empty is not evaluated here or a value is out of range (``scene_io.empties_world``
+    and the deformer's checks say which).  ``key``: ``control_inputs_key`` of the ``empties``' ids, ``frame_inverse``, the Fixed flags and ``rest_axes``.  Once
     per pass for planes that share them.
 
     Python floats, not NumPy: six empties are a few dozen multiplications, where each NumPy call
     costs more than all of them (the matrices hold float32, so float64 here loses nothing)."""
-    fixed = key[3]  # (see drag_key)
+    fixed = key[3]  # (see control_inputs_key)
 
     def read():
         (r00, r01, r02, t0), (r10, r11, r12, t1) = frame_inverse[:2].tolist()

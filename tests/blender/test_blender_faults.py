@@ -191,17 +191,17 @@ def test_a_bug_is_an_internal_error_reported_once_with_its_traceback(scene, capf
     """Not the artist's mistake: the status asks for a report, the console gets the traceback once."""
     plane, cage, _collection, _empties = _setup(scene)
     evaluate = ext.blender.evaluate
-    original = evaluate._mesh_local
+    original = evaluate._write_frame
 
-    def broken(*_args):
+    def broken(*_args, **_kwargs):
         raise ZeroDivisionError("a bug")
 
-    evaluate._mesh_local = broken
+    evaluate._write_frame = broken
     try:
         for frame in (2, 3, 4, 2):
             scene.frame_set(frame)
     finally:
-        evaluate._mesh_local = original
+        evaluate._write_frame = original
     status = plane.complex_deform.last_error
     assert status.lower().startswith("internal error") and "please report" in status and "a bug" in status
     out = capfd.readouterr()
