@@ -1,18 +1,21 @@
-"""A linear deformer composed with an affine map of its plane into 3-D, as one real product.
+"""A linear deformer composed with an affine map of its plane into 3-D, in as few NumPy calls as possible.
 
 A frame in Blender needs ``T(deform(u))`` as float32 mesh positions, where
 ``T(w) = Re(w) a + Im(w) b + c`` takes the binding's plane into the mesh's
 object space (``a``, ``b``: 3-vectors; ``c``: per point).  Done in turn that
-is a complex product, a complex128 result, a float32 copy and a second small
-product: a dozen NumPy calls, which cost more than the arithmetic on small
-meshes.  ``T`` is real-linear and so is ``u -> M u``, so their composition
-is one real ``(3m, 2k)`` matrix ``W`` on the inputs' parts ``(Re u_1, Im u_1, Re u_2, ...)``::
+is a centred complex product, a complex128 result, a float32 copy and a
+second small product: a dozen and more NumPy calls, which cost more than the
+arithmetic on small meshes.  ``T`` is real-linear and so is ``u -> M u``, so::
 
-    T(M u) = W parts(u - u0) + T(M u0)
+    T(M u) = T_lin(M (u - u0)) + T(M u0)
 
-built once.  ``u0`` (the inputs when it is built) keeps the float32 product
-small: its image is computed by the deformer's own product in float64, so a
-cage far from the origin loses no digits.
+where ``T(M u0)`` is computed once, by the deformer's own product in float64
+(``u0``: the inputs when the image is built, so a cage far from the origin
+loses no digits and the float32 product sees only the change).  A small
+matrix is composed with ``T_lin`` into one real ``(3m, 2k)`` matrix ``W``
+on the change's parts ``(Re, Im)`` of each input: one product straight to
+the positions.  ``W`` has 3x the bytes of ``M``, so a larger matrix keeps
+``M`` (shared with the deformer, not copied) and applies ``T_lin`` after.
 """
 
 from __future__ import annotations
@@ -21,15 +24,21 @@ import numpy as np
 
 from .binding import CallableDeformer, Deformer
 
-# The largest W (bytes) worth building: beyond it the complex product reads fewer bytes than W.
-MAX_BYTES = 4 * 2**20
+# The largest W (bytes) worth building.  W has 3x the bytes of the complex matrix; it saves a few
+# NumPy calls (10-20 us here), which a cold read of the extra bytes outweighs beyond about 1 MB
+# (measured in frames: 4096 points x 6 controls, 0.6 MB, gains; x 24 cage points, 2.4 MB, loses).
+MAX_BYTES = 2**20
 
 
 def supports(deformer) -> bool:
-    """True for a deformer that is one uncompressed matrix product, small enough for ``W``."""
-    if not isinstance(deformer, Deformer) or isinstance(deformer, CallableDeformer) or deformer.compressed is not None:
-        return False
-    m, k = deformer.matrix.shape
+    """True for a deformer that is one uncompressed matrix product (a compressed one reads fewer bytes
+    through its own product)."""
+    return isinstance(deformer, Deformer) and not isinstance(deformer, CallableDeformer) and \
+        deformer.compressed is None
+
+
+def _fits_w(matrix: np.ndarray) -> bool:
+    m, k = matrix.shape
     return 3 * m * 2 * k * 4 <= MAX_BYTES
 
 
@@ -40,9 +49,17 @@ class MeshImage:
 
     def __init__(self, deformer: Deformer, linear: np.ndarray, constant: np.ndarray, reference: np.ndarray):
         if not supports(deformer):
-            raise ValueError("MeshImage needs a small uncompressed matrix deformer (see supports)")
+            raise ValueError("MeshImage needs an uncompressed matrix deformer (see supports)")
         a, b = np.asarray(linear, np.float64)
         matrix = deformer.matrix
+        self.reference = np.asarray(reference, np.complex128).copy()
+        moved = deformer.product(self.reference)
+        base = moved.real[:, None] * a + moved.imag[:, None] * b + np.asarray(constant, np.float64)
+        self.base = base.astype(np.float32).ravel()
+        self.weights_t = None
+        if not _fits_w(matrix):
+            self.matrix, self.linear = matrix, np.stack([a, b]).astype(np.float32)
+            return
         if np.iscomplexobj(matrix):
             real, imag = matrix.real.astype(np.float64), matrix.imag.astype(np.float64)
             # Re(M u) = Mr x - Mi y and Im(M u) = Mi x + Mr y, for u = x + i y.
@@ -57,13 +74,18 @@ class MeshImage:
         # row, is 3x slower), and the inputs' change is a view of complex numbers as float pairs.
         interleaved = np.stack([on_x, on_y], axis=3).reshape(3 * m, 2 * k)
         self.weights_t = np.ascontiguousarray(interleaved.T, dtype=np.float32)
-        self.reference = np.asarray(reference, np.complex128).copy()
-        moved = deformer.product(self.reference)
-        base = moved.real[:, None] * a + moved.imag[:, None] * b + np.asarray(constant, np.float64)
-        self.base = base.astype(np.float32).ravel()
 
     def positions(self, inputs: np.ndarray) -> np.ndarray:
-        change = (np.asarray(inputs, np.complex128) - self.reference).view(np.float64)  # x0, y0, x1, y1, ...
-        out = change.astype(np.float32) @ self.weights_t
-        out += self.base
-        return out.reshape(-1, 3)
+        change = np.asarray(inputs, np.complex128) - self.reference
+        if self.weights_t is not None:
+            out = change.view(np.float64).astype(np.float32) @ self.weights_t  # (x0, y0, x1, y1, ...)
+            out += self.base
+            return out.reshape(-1, 3)
+        matrix = self.matrix
+        if np.iscomplexobj(matrix):
+            moved = (matrix @ change.astype(matrix.dtype)).view(matrix.real.dtype).reshape(-1, 2)
+        else:
+            moved = matrix @ change.view(np.float64).reshape(-1, 2).astype(matrix.dtype)
+        out = moved.astype(np.float32, copy=False) @ self.linear
+        out += self.base.reshape(-1, 3)
+        return out

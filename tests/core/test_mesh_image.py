@@ -6,6 +6,7 @@ import pytest
 
 from complex_deform.core import bind, mesh_image
 from complex_deform.core.mesh_image import MeshImage
+from benchmarks.bench_core import lady_cage, points_inside
 from polygons import blob, interior_points
 
 RNG = np.random.default_rng(5)
@@ -30,7 +31,9 @@ def _affine():
 
 @pytest.mark.parametrize("case", CASES, ids=list(CASES))
 @pytest.mark.parametrize("far", [0.0, 1e4 + 3e3j], ids=["near", "far from the origin"])
-def test_positions_equal_the_product_carried_through_the_affine_map(case, far):
+@pytest.mark.parametrize("composed", [True, False], ids=["W", "the matrix, then the map"])
+def test_positions_equal_the_product_carried_through_the_affine_map(case, far, composed, monkeypatch):
+    monkeypatch.setattr(mesh_image, "MAX_BYTES", 2**40 if composed else 0)
     cage, controls, params = CASES[case]
     method = case.split()[0]
     cage = None if cage is None else cage + far
@@ -41,6 +44,7 @@ def test_positions_equal_the_product_carried_through_the_affine_map(case, far):
     linear, constant = _affine()
     derivatives = np.ones(deformer.n_derivatives, complex) if deformer.n_derivatives else None
     image = MeshImage(deformer, linear, constant, deformer.input_vector(rest, derivatives))
+    assert (image.weights_t is not None) == composed
     size = np.ptp(POINTS.real)
     for _ in range(5):
         targets = rest + 0.1 * size * (RNG.normal(size=rest.size) + 1j * RNG.normal(size=rest.size))
@@ -57,10 +61,14 @@ def test_positions_equal_the_product_carried_through_the_affine_map(case, far):
         assert np.abs(got - expected).max() < 2e-5 * scale + rounding, case
 
 
-def test_deformers_that_are_not_one_small_product_are_not_supported():
+def test_deformers_that_are_not_one_uncompressed_product_are_not_supported():
     assert not mesh_image.supports(bind("p2p_rigid", CAGE, POINTS, CONTROLS))
     assert not mesh_image.supports(bind("mls_rigid", None, POINTS, CONTROLS))
+    cage = lady_cage()  # the paper's 272 points, as test_compressed binds it
+    compressed = bind("cauchy_green", cage, points_inside(cage, 12321))
+    assert compressed.compressed is not None and not mesh_image.supports(compressed)
     big = bind("cauchy_green", blob(200), interior_points(RNG, blob(200), 2000), compress=False)
-    assert not mesh_image.supports(big)  # 2000 x 200: W would be 9.6 MB
+    linear, constant = np.eye(2, 3), np.zeros(3)
+    assert MeshImage(big, linear, constant, big.rest_targets).weights_t is None  # W would be 9.6 MB
     with pytest.raises(ValueError):
         MeshImage(bind("p2p_rigid", CAGE, POINTS, CONTROLS), np.eye(2, 3), np.zeros(3), CONTROLS)
