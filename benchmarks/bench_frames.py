@@ -12,7 +12,11 @@ points and evaluate.  "playback": every cage point or empty moves;
 frames per contender; ratio = Mesh Deform's median / ours (above 1: we are
 faster).  "handler CPU": the main thread's CPU time inside the depsgraph
 handlers during our playback frames (our Python alone, immune to the
-scheduling delays a loaded machine adds to the wall-clock medians).  Groups
+scheduling delays a loaded machine adds to the wall-clock medians).
+"anim": an animation played (``frame_set``), our inputs keyframed and
+the prism's points moved by a keyframed shape key, the Mesh Deform twin
+and its prism in a scene of their own so that each scene's frame
+evaluates one contender (its handler CPU: our frame-change handler).  Groups
 of rows:
 
 - artist: what Add Cage gives (4096 vertices, 24-point cage, 6 controls), every method;
@@ -223,6 +227,67 @@ def timed_update() -> float:
     return time.perf_counter() - started
 
 
+def keyframe(case: Case) -> None:
+    """Animation for ``animated``: our inputs keyframed (every empty's location, or every cage point)
+    and the prism's points through a shape key whose value is keyframed, from frame 1 to 41."""
+    if is_control_method(case.method):
+        for index, empty in enumerate(bpy.data.collections["Controls"].objects):
+            empty.keyframe_insert("location", frame=1)
+            empty.location.x += 0.02 * (1 + index % 3)
+            empty.keyframe_insert("location", frame=41)
+    else:
+        spline = bpy.data.objects["Cage"].data.splines[0]
+        for point in spline.points if case.cage_type == "POLY" else spline.bezier_points:
+            point.keyframe_insert("co", frame=1)
+            point.co.x += 0.02
+            point.keyframe_insert("co", frame=41)
+    prism = bpy.data.objects["Prism"]
+    prism.shape_key_add(name="Basis")
+    moved = prism.shape_key_add(name="Moved")
+    for block_point in moved.data:
+        block_point.co.x += 0.02
+    moved.value = 0.0
+    moved.keyframe_insert("value", frame=1)
+    moved.value = 1.0
+    moved.keyframe_insert("value", frame=41)
+
+
+def animated(case: Case, frames: int) -> tuple[float, float, float]:
+    """Median ms of ``frame_set`` for ours and for Mesh Deform (its twin and prism moved to a scene of
+    their own, so each scene's frame evaluates one contender), interleaved, and our handlers' CPU ms."""
+    ours = bpy.context.scene
+    theirs = bpy.data.scenes.new("Mesh Deform")
+    for name in ("MeshDeformPlane", "Prism"):
+        obj = bpy.data.objects[name]
+        theirs.collection.objects.link(obj)
+        ours.collection.objects.unlink(obj)
+    keyframe(case)
+    cpu, times = [], {"ours": [], "theirs": []}
+
+    def start(*_args):
+        start.at = time.thread_time()
+
+    def stop(scene, *_args):
+        if scene == ours:
+            cpu.append(time.thread_time() - start.at)
+
+    handlers = bpy.app.handlers.frame_change_post
+    handlers.insert(0, start)
+    handlers.append(stop)
+    try:
+        for step in range(frames + 2):  # two warm-up frames
+            frame = 1 + step % 40
+            for label, scene in (("ours", ours), ("theirs", theirs)):
+                started = time.perf_counter()
+                scene.frame_set(frame)
+                times[label].append(time.perf_counter() - started)
+    finally:
+        handlers.remove(start)
+        handlers.remove(stop)
+    return (1e3 * statistics.median(times["ours"][2:]), 1e3 * statistics.median(times["theirs"][2:]),
+            1e3 * statistics.median(cpu[2:]))
+
+
 def measure(case: Case, frames: int) -> dict:
     move_ours, move_prism = build(case)
     result = {}
@@ -242,6 +307,7 @@ def measure(case: Case, frames: int) -> dict:
                     cpu.append(t_cpu)
             result[kind] = (1e3 * statistics.median(ours), 1e3 * statistics.median(theirs),
                             1e3 * statistics.median(cpu))
+    result["animation"] = animated(case, frames)
     errors = [o.complex_deform.last_error for o in bpy.data.objects if o.type == "MESH"
               and o.complex_deform.is_bound and o.complex_deform.last_error]
     assert not errors, errors
@@ -283,14 +349,15 @@ def main() -> None:
     print(f"Blender {bpy.app.version_string}; medians of {args.frames} interleaved frames; "
           "ratio = Mesh Deform / ours")
     print(f"{'group':<7}{'method':<15}{'verts':>7}{'cage':>11}{'ctl':>4}{'planes':>7}"
-          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}{'handler CPU':>12}")
+          f"{'play ms':>9}{'MD ms':>8}{'ratio':>7}{'edit ms':>9}{'MD ms':>8}{'ratio':>7}{'handler CPU':>12}"
+          f"{'anim ms':>9}{'MD ms':>8}{'ratio':>7}{'handler CPU':>12}")
     vertices_only = {int(v) for v in args.vertices.split(",")} if args.vertices else None
     for case in cases(set(args.only.split(",")), vertices_only):
-        (play, md_play, cpu), (edit, md_edit, _) = measure(case, args.frames).values()
+        (play, md_play, cpu), (edit, md_edit, _), (anim, md_anim, anim_cpu) = measure(case, args.frames).values()
         cage = f"{case.cage_points} {case.cage_type.lower()}"
         print(f"{case.group:<7}{case.method:<15}{case.vertices:>7}{cage:>11}{case.controls:>4}{case.planes:>7}"
               f"{play:>9.3f}{md_play:>8.3f}{md_play / play:>7.2f}{edit:>9.3f}{md_edit:>8.3f}{md_edit / edit:>7.2f}"
-              f"{cpu:>12.3f}",
+              f"{cpu:>12.3f}{anim:>9.3f}{md_anim:>8.3f}{md_anim / anim:>7.2f}{anim_cpu:>12.3f}",
               flush=True)
 
 

@@ -42,8 +42,9 @@ def steps(ext, obj, depsgraph) -> dict:
     deformer = ext.runtime.deformer(item, key, None)
     moved = deformer.deform(targets, derivatives)
     positions = evaluate._mesh_local(item, to_local, moved)
-    empties = evaluate._bound_empties(settings, data) if data.controls.size else None
+    empties = evaluate._bound_empties(settings, item) if data.controls.size else None
     frame_inverse = evaluate._frame_now(settings, data, depsgraph)[1]
+    image = evaluate._mesh_image(item, key, to_local, to_local.tobytes(), deformer, build=True)
 
     def whole_update():
         item.forget_last_write()
@@ -63,27 +64,29 @@ def steps(ext, obj, depsgraph) -> dict:
         "_replay, whole (next plane)": (whole_replay, False),
         "  guards: Edit Mode, library, shared mesh, vertex count": (lambda: (
             obj.mode, ext.guards.linked_problem(obj), evaluate._shared_mesh_problem(obj), len(mesh.vertices)), False),
-        "  read back the mesh (outside-change check)": (lambda: scene_io.mesh_positions(mesh), False),
-        "  compare it with the last write": (lambda: (item.written == item.written.copy()).all(), False),
+        "  the mesh equals the last write (outside-change check)": (lambda: scene_io.shows(mesh, item.written), False),
         "  _frame_state (first plane of a pass)": (
             lambda: evaluate._frame_state(obj, settings, item, depsgraph), True),
         "  _frame_state (next plane)": (lambda: evaluate._frame_state(obj, settings, item, depsgraph), False),
         "    method spec + settings key (next plane)": (lambda: evaluate.settings_key(
             settings, empties, inputs.method_spec(settings)), False),
-        "    bound empties + membership (first plane)": (lambda: evaluate._bound_empties(settings, data), True),
+        "    bound empties + membership (first plane)": (lambda: evaluate._bound_empties(settings, item), True),
         "    binding frame (first plane)": (lambda: evaluate._frame_now(settings, data, depsgraph), True),
         "    targets: empties' matrices, in frame (first plane)": (lambda: evaluate._targets(
             settings, data, depsgraph, frame_inverse, empties, None), True),
-        "      the empties' world matrices (first plane)": (lambda: inputs.empties_world(empties, depsgraph), True),
+        "      the empties, in frame (first plane)": (lambda: inputs.control_inputs(inputs.control_inputs_key(
+            empties.key[1], frame_inverse, None, data.axes), empties, depsgraph, frame_inverse, data.axes), True),
         "      the cage's world matrix (first plane)": (lambda: inputs.matrix_world(settings.cage, depsgraph), True),
         "      rest.bound_empties": (lambda: ext.rest.bound_empties(settings, data.control_names, None), False),
         "      the Controls collection's empties (first plane)": (
             lambda: inputs.control_empties(settings.controls), True),
         "    the plane's matrix -> to_local (first plane)": (lambda: inputs.to_local(
             inputs.matrix_world(obj, depsgraph), data.frame), True),
-        "    Depth values (first plane)": (lambda: evaluate._control_depths(settings, data), True),
+        "    Depth values (first plane)": (lambda: evaluate._control_depths(settings, item), True),
         "  deform: check inputs + product": (lambda: deformer.deform(targets * (1 + 1e-9), derivatives), False),
         "  to mesh space (float32, (2, 3) transform)": (lambda: evaluate._mesh_local(item, to_local, moved), False),
+        "  mesh image: the product straight to positions": (lambda: image.positions(image.reference * (1 + 1e-9)),
+                                                             False),
         "  write positions": (lambda: scene_io.write_positions(mesh, positions, data.keys, data.positions,
                                                                data.positions), False),
     }

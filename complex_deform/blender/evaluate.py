@@ -286,15 +286,27 @@ def _targets(settings, data: rest.Rest, depsgraph, frame_inverse, empties, fixed
     return targets, derivatives, None
 
 
-def _bound_empties(settings, data: rest.Rest) -> list:
+def _bound_empties(settings, item: runtime.Entry) -> frame_inputs.Empties:
     """The control empties as bound (matched by pointer: renames change nothing), or a Fault that says
-    which were removed from Controls or added to it since."""
+    which were removed from Controls or added to it since.
+
+    The empties of the plane's last frame are looked up by name and session id first (once per pass
+    for the planes that share them): reading the bound pointers costs more, per plane.
+    """
     import bpy
 
-    empties = frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get)
-    problem = frame_inputs.membership_problem(empties, data.control_names, settings.controls)
+    controls = settings.controls
+    if item.empties_seen and controls is not None:
+        empties = frame_inputs.planned_empties(controls, *item.empties_seen, bpy.data.objects)
+        if empties is not None:
+            return empties
+    names = item.rest.control_names
+    empties = frame_inputs.bound_empties(settings, names, bpy.data.objects.get)
+    problem = frame_inputs.membership_problem(empties, names, controls)
     if problem:
         raise Fault(problem)
+    item.empties_seen = (frame_inputs.member_ids(controls), tuple(e.name for e in empties),
+                         tuple(e.session_uid for e in empties))
     return empties
 
 
@@ -365,7 +377,7 @@ def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.nda
 def _frame_state(obj, settings, item, depsgraph):
     """Everything the next write depends on, and a signature of it to skip repeats."""
     spec = frame_inputs.method_spec(settings)
-    empties = _bound_empties(settings, item.rest) if spec.driven_by == CONTROLS else None
+    empties = _bound_empties(settings, item) if spec.driven_by == CONTROLS else None
     key = settings_key(settings, empties, spec)
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
     frame, frame_inverse = _frame_now(settings, item.rest, depsgraph)
@@ -373,19 +385,17 @@ def _frame_state(obj, settings, item, depsgraph):
     if layout is not None:  # a Bézier cage: 3 columns per Bézier point, not one per evaluated point
         key = (*key, layout)
     to_local = frame_inputs.to_local(frame_inputs.matrix_world(obj, depsgraph), frame)
-    depths = _control_depths(settings, item.rest)
+    depths = _control_depths(settings, item)
     signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
                  None if depths is None else depths.tobytes())
     return key, targets, derivatives, to_local, depths, signature
 
 
-def _control_depths(settings, data: rest.Rest) -> np.ndarray | None:
+def _control_depths(settings, item: runtime.Entry) -> np.ndarray | None:
     """The bound control empties' Depth values now; None while every one is 0 (no offset at all)."""
-    if not data.controls.size:
+    if not item.rest.controls.size:
         return None
-    import bpy
-
-    return frame_inputs.depths(frame_inputs.bound_empties(settings, data.control_names, bpy.data.objects.get))
+    return frame_inputs.depths(_bound_empties(settings, item))
 
 
 def _depth_offsets(mesh, item, depths: np.ndarray) -> np.ndarray:
@@ -488,7 +498,7 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
         return False
     _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=depths, source=source)
     if make_plan:  # (not on frame changes: playback updates in full, a plan would go unused)
-        item.plan = _plan(settings, data, key, depths, to_local, depsgraph)
+        item.plan = _plan(settings, item, key, depths, to_local, depsgraph)
     return True
 
 
@@ -500,38 +510,32 @@ class Plan:
 
     While nothing else changes (the depsgraph's updates are empties' transforms), the
     plane, its settings, its binding frame and the Controls collection are as they were:
-    a replay reads the empties, multiplies and writes.  Names and session ids, not
-    Blender data, are kept (data goes stale on undo); a replay that finds any of them
-    changed, the plane in Edit Mode or its vertices changed outside, goes the full way.
+    a replay reads the empties, multiplies and writes.  Session ids, not Blender data,
+    are kept (data goes stale on undo); a replay that finds them or the empties (the
+    entry's ``empties_seen``) changed, the plane in Edit Mode or its vertices changed
+    outside, goes the full way.
     """
 
     key: tuple
-    empty_names: tuple
-    empty_ids: tuple
     inputs_ids: tuple  # the Controls collection's and the cage's (None without one)
-    member_ids: tuple
     frame_inverse: np.ndarray
     to_local: np.ndarray
     to_local_bytes: bytes
     inputs_key: tuple  # frame_inputs.control_inputs_key
 
 
-def _plan(settings, data: rest.Rest, key: tuple, depths, to_local, depsgraph) -> Plan | None:
+def _plan(settings, item: runtime.Entry, key: tuple, depths, to_local, depsgraph) -> Plan | None:
     """A plan for this plane's drags, or None where a replay could miss an input: a cage
     method (the curve's points), a Depth (animated values), shape keys, a render."""
-    spec = frame_inputs.method_spec(settings)
-    controls = settings.controls
-    if spec.driven_by != CONTROLS or depths is not None or data.keys or controls is None or \
+    spec, data = frame_inputs.method_spec(settings), item.rest
+    if spec.driven_by != CONTROLS or depths is not None or data.keys or settings.controls is None or \
             depsgraph.mode != "VIEWPORT":
         return None
-    empties = _bound_empties(settings, data)
-    empty_ids, frame_inverse = tuple(e.session_uid for e in empties), _frame_now(settings, data, depsgraph)[1]
+    empties = _bound_empties(settings, item)
+    frame_inverse = _frame_now(settings, data, depsgraph)[1]
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
-    return Plan(
-        key, tuple(e.name for e in empties), empty_ids, _inputs_ids(settings),
-        frame_inputs.member_ids(controls), frame_inverse, to_local, to_local.tobytes(),
-        frame_inputs.control_inputs_key(empty_ids, frame_inverse, fixed, data.axes),
-    )
+    return Plan(key, _inputs_ids(settings), frame_inverse, to_local, to_local.tobytes(),
+                frame_inputs.control_inputs_key(empties.key[1], frame_inverse, fixed, data.axes))
 
 
 def _inputs_ids(settings) -> tuple:
@@ -539,13 +543,12 @@ def _inputs_ids(settings) -> tuple:
     return settings.controls.session_uid, None if cage is None else cage.session_uid
 
 
-def _planned_empties(plan: Plan, settings, objects):
+def _planned_empties(plan: Plan, settings, item: runtime.Entry, objects):
     """The plan's empties, or None when one was renamed, deleted, Controls' members changed, or
     Controls or Cage were set to something else (a script may set them without telling the depsgraph)."""
-    if settings.controls is None or _inputs_ids(settings) != plan.inputs_ids:
+    if settings.controls is None or _inputs_ids(settings) != plan.inputs_ids or not item.empties_seen:
         return None
-    return frame_inputs.planned_empties(settings.controls, plan.member_ids, plan.empty_names, plan.empty_ids,
-                                        objects)
+    return frame_inputs.planned_empties(settings.controls, *item.empties_seen, objects)
 
 
 def _replay(obj, depsgraph) -> bool | None:
@@ -558,7 +561,7 @@ def _replay(obj, depsgraph) -> bool | None:
     plan = item.plan
     if plan is None or item.written is None or obj.mode == "EDIT" or depsgraph.mode != "VIEWPORT":
         return None
-    empties = _planned_empties(plan, settings, bpy.data.objects)
+    empties = _planned_empties(plan, settings, item, bpy.data.objects)
     if empties is None:
         return None
     if not scene_io.shows(obj.data, item.written):

@@ -136,7 +136,7 @@ def member_ids(collection) -> tuple:
 
 def planned_empties(collection, members: tuple, names: tuple, ids: tuple, objects) -> Empties | None:
     """The empties named ``names`` if they still have the session ``ids`` and ``collection`` still holds
-    exactly ``members``, else None; once per pass for the planes that share a plan's empties."""
+    exactly ``members``, else None (read them by their pointers); once per pass for the planes that share them."""
     def read():
         if member_ids(collection) != members:
             return None
@@ -182,10 +182,12 @@ def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.nd
             evaluated = empty.evaluated_get(depsgraph)
             if not evaluated.is_evaluated:
                 return None
-            (x0, x1, x2, x), (y0, y1, y2, y), (z0, z1, z2, z), _ = evaluated.matrix_world
+            matrix = evaluated.matrix_world
+            x, y, z = matrix.translation
             targets.append(complex(r00 * x + r01 * y + r02 * z + t0, r10 * x + r11 * y + r12 * z + t1))
             if is_fixed:  # its X axis in the frame, against the one at bind
-                turns.append(complex(r00 * x0 + r01 * y0 + r02 * z0, r10 * x0 + r11 * y0 + r12 * z0) / rest_axis)
+                x, y, z, _ = matrix.col[0]
+                turns.append(complex(r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z) / rest_axis)
         values = targets + turns
         if not all(abs(value) <= TARGET_LIMIT for value in values):  # (also False for NaN)
             return None

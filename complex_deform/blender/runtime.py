@@ -33,6 +33,7 @@ class Entry:
     note: str = ""  # what the deformer said of the last frame (not an error), shown as a notice
     depth_weights: np.ndarray | None = None  # (m, p) core.depth.influence at the rest, once a Depth is set
     plan: object = None  # evaluate.Plan: how the last full update can be replayed for a drag of empties
+    empties_seen: tuple = ()  # (Controls' member ids, the bound empties' names, their ids) at their last read
     mesh_image: tuple = ()  # (key, deformer, core.mesh_image.MeshImage) of the replays, see evaluate
 
     def forget_last_write(self) -> None:
