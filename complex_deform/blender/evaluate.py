@@ -305,8 +305,9 @@ def _bound_empties(settings, item: runtime.Entry) -> frame_inputs.Empties:
     problem = frame_inputs.membership_problem(empties, names, controls)
     if problem:
         raise Fault(problem)
-    item.empties_seen = (frame_inputs.member_ids(controls), tuple(e.name for e in empties),
-                         tuple(e.session_uid for e in empties))
+    if controls is not None:  # (none with no empties bound: the method's bind says what to do)
+        item.empties_seen = (frame_inputs.member_ids(controls), tuple(e.name for e in empties),
+                             tuple(e.session_uid for e in empties))
     return empties
 
 
@@ -581,8 +582,8 @@ def _replay(obj, depsgraph) -> bool | None:
 def _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=None, source=None,
                  plan=None, inputs=None) -> None:
     """Deform, write the mesh and its overlay, and remember the frame: the end of a full update
-    and of a replay (``plan``: a matrix deformer's frame may then go through its mesh image, on
-    ``inputs``, the input vector of ``targets`` and ``derivatives`` if the caller has it)."""
+    and of a replay (``plan``: a replay's, which builds a mesh image if none is kept).  ``inputs``:
+    the deformer's input vector of ``targets`` and ``derivatives``, if the caller has it."""
     data, mesh = item.rest, obj.data
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
@@ -615,7 +616,7 @@ def _write_frame(obj, item, key, targets, derivatives, to_local, signature, dept
 def _mesh_image(item, key: tuple, to_local: np.ndarray, to_local_bytes: bytes, deformer, build: bool):
     """A matrix deformer composed with the plane -> mesh map (``core.mesh_image``) for settings ``key``
     and the plane's pose ``to_local``: the kept one, else (``build``) a new one; None for the deformers
-    that are not one small matrix product."""
+    that are not one uncompressed matrix product."""
     matrix_deformer = deformer.deformer if isinstance(deformer, core.LiveDeformer) else deformer
     if not mesh_image.supports(matrix_deformer):  # (also a real matrix: the MLS Affine baseline)
         return None

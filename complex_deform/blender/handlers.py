@@ -34,17 +34,18 @@ def _changed_ids(depsgraph) -> tuple[set[int], bool]:
     """Session ids of what the update changed, and whether it only moved empties (their
     transforms, and the collections holding them): a drag of control empties."""
     changed, only_empties_moved = set(), True
+    object_type, collection_type = bpy.types.Object, bpy.types.Collection
     for update in depsgraph.updates:
         original = update.id.original
         changed.add(original.session_uid)
-        if isinstance(original, bpy.types.Object):
+        if isinstance(original, object_type):
             if original.type != "EMPTY" or not update.is_updated_transform:
                 only_empties_moved = False  # (an empty turned reports geometry too: it has none to change)
             if original.type == "MESH":
                 # A bound object the registry does not know (duplicated, appended, redone).
                 if original.name not in runtime.bound_names(bpy.data.objects) and original.complex_deform.is_bound:
                     runtime.invalidate_registry()
-        elif not isinstance(original, bpy.types.Collection):
+        elif not isinstance(original, collection_type):
             only_empties_moved = False
     return changed, only_empties_moved
 

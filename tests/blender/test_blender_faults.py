@@ -225,3 +225,14 @@ def test_an_input_error_from_the_core_is_the_artists_message_not_a_bug(scene, ca
     status = plane.complex_deform.last_error
     assert status.startswith("Cage or controls: expected 3") and "internal" not in status  # in scene terms
     assert "Traceback" not in capfd.readouterr().out
+
+
+def test_a_control_method_picked_after_a_bind_without_controls_asks_for_empties(scene, capfd):
+    plane, cage = bs.grid(), bs.bezier_circle(radius=2.2)
+    assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
+    before = bs.data_positions(plane)
+    plane.complex_deform.method = "P2P"
+    _scrub(scene, capfd)
+    status = plane.complex_deform.last_error
+    assert "control empties" in status and "rebind" in status.lower(), status
+    assert np.abs(bs.data_positions(plane) - before).max() == 0
