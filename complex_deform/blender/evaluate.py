@@ -321,9 +321,9 @@ def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
 def update(obj, depsgraph, edit: bool = False, only_empties_moved: bool = False) -> bool:
     """Deform ``obj`` for the current scene state; True if its vertices were written.
 
-    ``edit``: an update of the depsgraph (not a frame change), after which a full update
-    leaves a plan; ``only_empties_moved``: its updates are transforms of empties alone
-    (a drag of controls), so that plan can replay the frame.  Never raises: scene
+    ``edit``: a full update leaves a plan (on an edit, or playback in the viewport);
+    ``only_empties_moved``: the depsgraph's updates are transforms of empties alone (a drag
+    of controls, or a frame of their animation), so that plan can replay the frame.  Never raises: scene
     problems become the object's status (shown in the panel), and the mesh keeps its
     last valid shape.
     """
@@ -498,7 +498,7 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
     if signature == item.signature:
         return False
     _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=depths, source=source)
-    if make_plan:  # (not on frame changes: playback updates in full, a plan would go unused)
+    if make_plan:  # (not for renders: they update in full, a plan would go unused)
         item.plan = _plan(settings, item, key, depths, to_local, depsgraph)
     return True
 
@@ -519,6 +519,7 @@ class Plan:
 
     key: tuple
     inputs_ids: tuple  # the Controls collection's and the cage's (None without one)
+    fixed: tuple  # frame_inputs.rotations_fixed of the empties
     frame_inverse: np.ndarray
     to_local: np.ndarray
     to_local_bytes: bytes
@@ -535,8 +536,8 @@ def _plan(settings, item: runtime.Entry, key: tuple, depths, to_local, depsgraph
     empties = _bound_empties(settings, item)
     frame_inverse = _frame_now(settings, data, depsgraph)[1]
     fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
-    return Plan(key, _inputs_ids(settings), frame_inverse, to_local, to_local.tobytes(),
-                frame_inputs.control_inputs_key(empties.key[1], frame_inverse, fixed, data.axes))
+    return Plan(key, _inputs_ids(settings), frame_inputs.rotations_fixed(empties), frame_inverse, to_local,
+                to_local.tobytes(), frame_inputs.control_inputs_key(empties.key[1], frame_inverse, fixed, data.axes))
 
 
 def _inputs_ids(settings) -> tuple:
@@ -565,6 +566,8 @@ def _replay(obj, depsgraph) -> bool | None:
     empties = _planned_empties(plan, settings, item, bpy.data.objects)
     if empties is None:
         return None
+    if frame_inputs.depths(empties) is not None or frame_inputs.rotations_fixed(empties) != plan.fixed:
+        return None  # an animated (or driven) Depth or Rotation: not in the transforms
     if not scene_io.shows(obj.data, item.written):
         return None  # changed outside (a script need not tell the depsgraph): the full update says so
     read = frame_inputs.control_inputs(plan.inputs_key, empties, depsgraph, plan.frame_inverse, item.rest.axes)
@@ -655,9 +658,11 @@ def is_touched(obj, changed: set[int]) -> bool:
     return not changed.isdisjoint(frame_inputs.driver_ids(settings.cage, settings.controls))
 
 
-def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved: bool = False) -> int:
+def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved: bool = False,
+                 plan: bool | None = None) -> int:
     """Update bound objects of the depsgraph's scene (only those touched by ``changed``); count written.
-    ``only_empties_moved``: ``changed`` are empties' transforms alone (see ``update``)."""
+    ``only_empties_moved``: the depsgraph updated empties' transforms alone (see ``update``); ``plan``:
+    leave plans for that (default: on an edit, where ``changed`` is given)."""
     import bpy
 
     scene_objects = depsgraph.scene.objects
@@ -668,7 +673,7 @@ def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved:
                 continue
             if changed is not None and not is_touched(obj, changed):
                 continue
-            if update(obj, depsgraph, changed is not None, only_empties_moved):
+            if update(obj, depsgraph, changed is not None if plan is None else plan, only_empties_moved):
                 frame_inputs.note_written(obj)
                 written += 1
     return written

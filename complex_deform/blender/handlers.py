@@ -32,9 +32,11 @@ def _guarded(function):
 
 def _changed_ids(depsgraph) -> tuple[set[int], bool]:
     """Session ids of what the update changed, and whether it only moved empties (their
-    transforms, and the collections holding them): a drag of control empties."""
+    transforms, the collections holding them, and the actions animating them): a drag of
+    control empties, or a frame of their animation.  (An action's other users, a plane whose
+    settings it animates, are updated too and say so themselves.)"""
     changed, only_empties_moved = set(), True
-    object_type, collection_type = bpy.types.Object, bpy.types.Collection
+    object_type, collection_type, action_type = bpy.types.Object, bpy.types.Collection, bpy.types.Action
     for update in depsgraph.updates:
         original = update.id.original
         changed.add(original.session_uid)
@@ -45,7 +47,7 @@ def _changed_ids(depsgraph) -> tuple[set[int], bool]:
                 # A bound object the registry does not know (duplicated, appended, redone).
                 if original.name not in runtime.bound_names(bpy.data.objects) and original.complex_deform.is_bound:
                     runtime.invalidate_registry()
-        elif not isinstance(original, collection_type):
+        elif not isinstance(original, (collection_type, action_type)):
             only_empties_moved = False
     return changed, only_empties_moved
 
@@ -67,6 +69,8 @@ def _run_update(depsgraph, only_changed):
     with blas_threads.single_threaded():
         if only_changed:
             evaluate.update_scene(depsgraph, *_changed_ids(depsgraph))
+        elif depsgraph.mode == "VIEWPORT":  # playback: every plane, replayed where only empties moved
+            evaluate.update_scene(depsgraph, None, _changed_ids(depsgraph)[1], plan=True)
         else:
             evaluate.update_scene(depsgraph)
 

@@ -154,3 +154,58 @@ def test_a_replay_itself_refuses_a_plane_whose_inputs_changed(scene, ext, change
     assert evaluate._replay(plane, depsgraph) is not None  # the plan is there and would be used
     CHANGES[change](plane, collection, empties, other, curve, extra)
     assert evaluate._replay(plane, depsgraph) is None
+
+
+def _keyframed(empties, first=1, last=9):
+    for index, empty in enumerate(empties):
+        empty.keyframe_insert("location", frame=first)
+        empty.location.x += 0.15 * (index + 1)
+        empty.location.y -= 0.1
+        empty.keyframe_insert("location", frame=last)
+
+
+def test_playback_of_animated_empties_is_replayed_and_equals_the_core(scene, ext, monkeypatch):
+    plane, _collection, empties, reference = _bound()
+    _keyframed(empties)
+    scene.frame_set(1)
+    scene.frame_set(2)  # the first frames update in full and leave a plan
+    full = _full_updates(ext, monkeypatch)
+    for frame in range(3, 9):
+        scene.frame_set(frame)
+        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
+    assert not full
+    assert plane.complex_deform.last_error == ""
+
+
+def test_playback_applies_an_animated_depth(scene, ext):
+    """An animated Depth is not in the empties' transforms: its frames update in full and give what a
+    fresh update of the same frame gives."""
+    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
+    plane, _collection, empties, _reference = _bound()
+    _keyframed(empties)
+    empties[2].complex_deform.keyframe_insert("depth", frame=4)
+    empties[2].complex_deform.depth = 2.0
+    empties[2].complex_deform.keyframe_insert("depth", frame=6)
+    for frame in range(1, 5):
+        scene.frame_set(frame)
+    assert np.ptp(bs.data_positions(plane)[:, 2]) == 0  # no Depth yet: flat
+    scene.frame_set(5)
+    played = bs.data_positions(plane)
+    assert np.ptp(played[:, 2]) > 1e-3  # the Depth lifts a part
+    assert evaluate.refresh(plane, bpy.context, force=True)
+    np.testing.assert_allclose(played, bs.data_positions(plane), atol=TIGHT)
+
+
+def test_playback_of_an_animated_plane_is_a_full_update(scene, ext, monkeypatch):
+    plane, _collection, empties, reference = _bound()
+    _keyframed(empties)
+    plane.keyframe_insert("location", frame=1)
+    plane.location.x += 0.3
+    plane.keyframe_insert("location", frame=9)
+    scene.frame_set(1)
+    scene.frame_set(2)
+    full = _full_updates(ext, monkeypatch)
+    for frame in range(3, 6):
+        scene.frame_set(frame)
+        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
+    assert len(full) == 3
