@@ -503,18 +503,19 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
     return True
 
 
-# --- a drag of control empties: the frame replayed ----------------------------
+# --- a drag of control empties (or their animation): the frame replayed ----------
 
 @dataclass(frozen=True)
 class Plan:
     """What a full update found, for the updates that only move this plane's control empties.
 
-    While nothing else changes (the depsgraph's updates are empties' transforms), the
-    plane, its settings, its binding frame and the Controls collection are as they were:
-    a replay reads the empties, multiplies and writes.  Session ids, not Blender data,
-    are kept (data goes stale on undo); a replay that finds them or the empties (the
-    entry's ``empties_seen``) changed, the plane in Edit Mode or its vertices changed
-    outside, goes the full way.
+    While nothing else changes (the depsgraph's updates, of a drag or of a frame of
+    playback, are empties' transforms), the plane, its settings, its binding frame and the
+    Controls collection are as they were: a replay reads the empties, multiplies and
+    writes.  Session ids, not Blender data, are kept (data goes stale on undo); a replay
+    that finds them or the empties (the entry's ``empties_seen``) changed, a Depth or
+    Rotation changed (animated values are not transforms), the plane in Edit Mode or its
+    vertices changed outside, goes the full way.
     """
 
     key: tuple
