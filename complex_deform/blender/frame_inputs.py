@@ -168,8 +168,8 @@ def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.nd
     """Control empties' targets, derivative targets (None without a Fixed control) and the deformer's
     input vector (both, in that order, as ``Deformer.input_vector`` has them) in a binding's frame;
     None when an empty is not evaluated here or a value is out of range (``scene_io.empties_world``
-    and the deformer's checks say which).  ``key``: ``control_inputs_key`` of the ``empties``' ids, ``frame_inverse``, the Fixed flags and ``rest_axes``.  Once
-    per pass for planes that share them.
+    and the deformer's checks say which).  ``key``: ``control_inputs_key`` of the ``empties``' ids,
+    ``frame_inverse``, the Fixed flags and ``rest_axes``.  Once per pass for planes that share them.
 
     Python floats, not NumPy: six empties are a few dozen multiplications, where each NumPy call
     costs more than all of them (the matrices hold float32, so float64 here loses nothing)."""
