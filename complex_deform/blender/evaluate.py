@@ -322,10 +322,10 @@ def update(obj, depsgraph, edit: bool = False, only_empties_moved: bool = False)
     """Deform ``obj`` for the current scene state; True if its vertices were written.
 
     ``edit``: a full update leaves a plan (on an edit, or playback in the viewport);
-    ``only_empties_moved``: the depsgraph's updates are transforms of empties alone (a drag
-    of controls, or a frame of their animation), so that plan can replay the frame.  Never raises: scene
-    problems become the object's status (shown in the panel), and the mesh keeps its
-    last valid shape.
+    ``only_empties_moved``: of what can move ``obj``, the depsgraph updated transforms of
+    empties alone (a drag of controls, or a frame of their animation), so that plan can
+    replay the frame.  Never raises: scene problems become the object's status (shown in
+    the panel), and the mesh keeps its last valid shape.
     """
     name = obj.name
     try:
@@ -659,11 +659,24 @@ def is_touched(obj, changed: set[int]) -> bool:
     return not changed.isdisjoint(frame_inputs.driver_ids(settings.cage, settings.controls))
 
 
-def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved: bool = False,
+def _moved_only_by_empties(obj, others: set[int]) -> bool:
+    """True when none of ``others`` (what the depsgraph changed besides empties' transforms, collections
+    and actions) is ``obj``, its mesh or its cage: what else changed (a camera, another plane) cannot
+    move it, so its plan may replay the frame (the replay checks the empties themselves)."""
+    if not others:
+        return True
+    if obj.session_uid in others or obj.data.session_uid in others:
+        return False
+    cage = obj.complex_deform.cage
+    return cage is None or (cage.session_uid not in others and cage.data.session_uid not in others)
+
+
+def update_scene(depsgraph, changed: set[int] | None = None, others: set[int] | None = None,
                  plan: bool | None = None) -> int:
     """Update bound objects of the depsgraph's scene (only those touched by ``changed``); count written.
-    ``only_empties_moved``: the depsgraph updated empties' transforms alone (see ``update``); ``plan``:
-    leave plans for that (default: on an edit, where ``changed`` is given)."""
+    ``others``: what the depsgraph changed besides empties' transforms, collections and actions (None:
+    unknown, every plane updates in full); ``plan``: leave plans for replays (default: on an edit,
+    where ``changed`` is given)."""
     import bpy
 
     scene_objects = depsgraph.scene.objects
@@ -674,7 +687,8 @@ def update_scene(depsgraph, changed: set[int] | None = None, only_empties_moved:
                 continue
             if changed is not None and not is_touched(obj, changed):
                 continue
-            if update(obj, depsgraph, changed is not None if plan is None else plan, only_empties_moved):
+            replay = others is not None and _moved_only_by_empties(obj, others)
+            if update(obj, depsgraph, changed is not None if plan is None else plan, replay):
                 frame_inputs.note_written(obj)
                 written += 1
     return written

@@ -30,26 +30,26 @@ def _guarded(function):
     return run
 
 
-def _changed_ids(depsgraph) -> tuple[set[int], bool]:
-    """Session ids of what the update changed, and whether it only moved empties (their
-    transforms, the collections holding them, and the actions animating them): a drag of
-    control empties, or a frame of their animation.  (An action's other users, a plane whose
-    settings it animates, are updated too and say so themselves.)"""
-    changed, only_empties_moved = set(), True
-    object_type, collection_type, action_type = bpy.types.Object, bpy.types.Collection, bpy.types.Action
+def _changed_ids(depsgraph) -> tuple[set[int], set[int]]:
+    """Session ids of what the update changed, and of those changed otherwise than as an empty's
+    transform, a collection or an action: with none of the latter on a plane (its object, mesh or
+    cage), only its control empties moved (a drag, or a frame of their animation)."""
+    changed, others = set(), set()
+    object_type, moved_with_empties = bpy.types.Object, (bpy.types.Collection, bpy.types.Action)
     for update in depsgraph.updates:
         original = update.id.original
-        changed.add(original.session_uid)
+        uid = original.session_uid
+        changed.add(uid)
         if isinstance(original, object_type):
             if original.type != "EMPTY" or not update.is_updated_transform:
-                only_empties_moved = False  # (an empty turned reports geometry too: it has none to change)
+                others.add(uid)  # (an empty turned reports geometry too: it has none to change)
             if original.type == "MESH":
                 # A bound object the registry does not know (duplicated, appended, redone).
                 if original.name not in runtime.bound_names(bpy.data.objects) and original.complex_deform.is_bound:
                     runtime.invalidate_registry()
-        elif not isinstance(original, (collection_type, action_type)):
-            only_empties_moved = False
-    return changed, only_empties_moved
+        elif not isinstance(original, moved_with_empties):
+            others.add(uid)
+    return changed, others
 
 
 @persistent
@@ -69,7 +69,7 @@ def _run_update(depsgraph, only_changed):
     with blas_threads.single_threaded():
         if only_changed:
             evaluate.update_scene(depsgraph, *_changed_ids(depsgraph))
-        elif depsgraph.mode == "VIEWPORT":  # playback: every plane, replayed where only empties moved
+        elif depsgraph.mode == "VIEWPORT":  # playback: every plane, replayed where only its empties moved
             evaluate.update_scene(depsgraph, None, _changed_ids(depsgraph)[1], plan=True)
         else:
             evaluate.update_scene(depsgraph)

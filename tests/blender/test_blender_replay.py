@@ -209,3 +209,25 @@ def test_playback_of_an_animated_plane_is_a_full_update(scene, ext, monkeypatch)
         scene.frame_set(frame)
         assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
     assert len(full) == 3
+
+
+def test_an_animated_camera_and_a_moving_mesh_elsewhere_do_not_stop_the_replays(scene, ext, monkeypatch):
+    """What cannot move the plane (a camera, another mesh) does not send its frames the full way."""
+    plane, _collection, empties, reference = _bound()
+    _keyframed(empties)
+    camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    other = bs.grid(name="Other", subdivisions=2)
+    other.location.x = 5.0
+    for obj in (camera, other):
+        if obj.name not in scene.collection.objects:
+            scene.collection.objects.link(obj)
+        obj.keyframe_insert("location", frame=1)
+        obj.location.y += 1.0
+        obj.keyframe_insert("location", frame=9)
+    scene.frame_set(1)
+    scene.frame_set(2)
+    full = _full_updates(ext, monkeypatch)
+    for frame in range(3, 7):
+        scene.frame_set(frame)
+        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
+    assert not full
