@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import core
-from ..core import bezier, depth, mesh_image, methods
+from ..core import bezier, depth, distortion, mesh_image, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
-from .messages import ARTIST_ERRORS, Fault, artist_message, internal_error
+from .messages import ARTIST_ERRORS, FOLD_BETWEEN_VERTICES, Fault, artist_message, internal_error
 
 
 def settings_key(settings, empties=None, spec=None) -> tuple:
@@ -497,7 +497,8 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
     key, targets, derivatives, to_local, depths, signature = _frame_state(obj, settings, item, depsgraph)
     if signature == item.signature:
         return False
-    _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=depths, source=source)
+    if not _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=depths, source=source):
+        return False
     if make_plan:  # (not for renders: they update in full, a plan would go unused)
         item.plan = _plan(settings, item, key, depths, to_local, depsgraph)
     return True
@@ -579,15 +580,15 @@ def _replay(obj, depsgraph) -> bool | None:
                  plan.to_local_bytes, None)
     if signature == item.signature:
         return False
-    _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan, inputs=inputs)
-    return True
+    return _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan, inputs=inputs)
 
 
 def _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=None, source=None,
-                 plan=None, inputs=None) -> None:
+                 plan=None, inputs=None) -> bool:
     """Deform, write the mesh and its overlay, and remember the frame: the end of a full update
     and of a replay (``plan``: a replay's, which builds a mesh image if none is kept).  ``inputs``:
-    the deformer's input vector of ``targets`` and ``derivatives``, if the caller has it."""
+    the deformer's input vector of ``targets`` and ``derivatives``, if the caller has it.  False
+    (nothing written) where a fold-free method's frame would fold between the mesh's vertices."""
     data, mesh = item.rest, obj.data
     # Live: an edit that moves a few cage points or empties costs a few columns.
     deformer = runtime.deformer(item, key, lambda: core.live(_frame_deformer(item, data, key)))
@@ -605,6 +606,9 @@ def _write_frame(obj, item, key, targets, derivatives, to_local, signature, dept
         positions, item.note = image.positions(inputs), ""
     else:
         moved = deformer.deform(targets, derivatives)
+        if getattr(deformer, "fold_free", False) and _folds_between_vertices(mesh, item, moved):
+            item.note, item.signature = FOLD_BETWEEN_VERTICES[:1].upper() + FOLD_BETWEEN_VERTICES[1:], None
+            return False  # the mesh keeps its last shape; the next frame tries again
         note = getattr(deformer, "message", "")
         item.note = note[:1].upper() + note[1:]
         positions = _mesh_local(item, to_local, moved)
@@ -615,6 +619,14 @@ def _write_frame(obj, item, key, targets, derivatives, to_local, signature, dept
         overlay.refresh(obj, item, key, targets, derivatives, moved, deformer,
                         lambda: build_deformer(data, key, derivative=True))
     item.signature = signature
+    return True
+
+
+def _folds_between_vertices(mesh, item, moved: np.ndarray) -> bool:
+    """True when a triangle of the mesh flips under ``moved`` (plane positions of its vertices)."""
+    rest_xy = item.rest.xyz[:, 0] + 1j * item.rest.xyz[:, 1]
+    triangles, rest_areas = overlay.triangles_of(mesh, item.bind_id, rest_xy)
+    return bool(distortion.flipped(rest_areas, distortion.signed_areas(moved, triangles)).any())
 
 
 def _mesh_image(item, key: tuple, to_local: np.ndarray, to_local_bytes: bytes, deformer, build: bool):

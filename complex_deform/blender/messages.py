@@ -11,6 +11,10 @@ class Fault(Exception):
     """A scene problem an artist can fix; its message says what and how."""
 
 
+# A fold-free method's frame whose mesh would fold between its vertices (the map is checked at them).
+FOLD_BETWEEN_VERTICES = ("this pose would fold the picture between mesh vertices; kept the last "
+                         "fold-free shape (move the controls back, raise Smoothness, or bind a denser mesh)")
+
 # What an artist can fix (shown as the status or reported); anything else is a bug.
 ARTIST_ERRORS = (Fault, InputError)
 _printed: set[str] = set()

@@ -29,6 +29,11 @@ def signed_areas(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return ((b - a).conjugate() * (c - a)).imag
 
 
+def flipped(rest_areas: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """The triangles (of non-zero rest area) whose signed area now has the other sign or none: a fold."""
+    return (rest_areas != 0) & (areas * np.sign(rest_areas) <= 0)
+
+
 def per_vertex(values: np.ndarray, triangles: np.ndarray, count: int) -> np.ndarray:
     """Mean over the triangles around each vertex of a per-triangle value (0 for loose vertices)."""
     index = triangles.ravel()

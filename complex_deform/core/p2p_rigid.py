@@ -655,6 +655,8 @@ class RigidDeformer(CallableDeformer):
     """
 
     derivative: bool = False
+    # Fold-free at its points (the mesh vertices); a host with the mesh's triangles checks between them.
+    fold_free = True
 
     @property
     def status(self) -> FrameStatus:

@@ -227,6 +227,27 @@ def test_a_pose_that_would_fold_says_so_and_writes_no_nan(scene):
     assert "without folding" not in plane.complex_deform.notice
 
 
+def test_a_frame_that_would_fold_between_vertices_keeps_the_last_shape_and_says_so(scene, ext, monkeypatch):
+    """The solver checks its map at the mesh's vertices; the mesh's triangles are checked in Blender.
+    A deformer whose output flips triangles (here: mirrored, every triangle flipped) is not written."""
+    plane, _reference, empties = _rigid_scene(scene)
+    scene.frame_set(2)
+    shown = bs.data_positions(plane)
+    deformers = ext.blender.runtime.entry(plane.name, plane.complex_deform["cd_bind_id"]).deformers
+    deformer = next(reversed(deformers.values()))
+    solve = deformer.deform
+    monkeypatch.setattr(deformer, "deform", lambda *args: np.conj(solve(*args)))  # mirrored in x
+    scene.frame_set(3)
+    assert np.abs(bs.data_positions(plane) - shown).max() == 0  # the last shape stays
+    settings = plane.complex_deform
+    assert settings.last_error == ""  # a notice, not a fault
+    assert any("fold the picture between mesh vertices" in line for line in settings.notice.splitlines())
+    monkeypatch.setattr(deformer, "deform", solve)
+    scene.frame_set(4)
+    assert np.abs(bs.data_positions(plane) - shown).max() > 1e-3  # deforms again, the notice goes
+    assert "between mesh vertices" not in plane.complex_deform.notice
+
+
 def _axis(empty) -> complex:
     """The empty's X axis in the plane (world XY here): its turn and scale about the normal."""
     column = empty.matrix_world.col[0]

@@ -89,3 +89,16 @@ def test_a_ten_percent_change_is_visible_at_the_default_range():
 def test_a_non_positive_range_is_refused():
     with pytest.raises(ValueError, match="positive"):
         distortion.colors(np.ones(3), np.zeros(3, bool), 0.0)
+
+
+def test_flipped_marks_the_triangles_turned_over_or_collapsed_not_the_degenerate_ones():
+    points = np.array([0, 1, 1 + 1j, 1j, 0.5], complex)
+    triangles = np.array([[0, 1, 2], [0, 2, 3], [0, 1, 4]])  # two counter-clockwise, one of zero area
+    rest = distortion.signed_areas(points, triangles)
+    moved = points.copy()
+    moved[3] = 2 + 0.5j  # across the diagonal: the second triangle turns over
+    assert distortion.flipped(rest, distortion.signed_areas(moved, triangles)).tolist() == [False, True, False]
+    moved[2] = 0.5 + 0.5j  # with the next line: the first triangle collapses onto its diagonal
+    moved[1] = 1 + 1j
+    assert distortion.flipped(rest, distortion.signed_areas(moved, triangles))[0]
+    assert not distortion.flipped(rest, distortion.signed_areas(points, triangles)).any()
