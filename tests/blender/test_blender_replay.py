@@ -164,16 +164,22 @@ def _keyframed(empties, first=1, last=9):
         empty.keyframe_insert("location", frame=last)
 
 
+def _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, frames) -> list:
+    """Play frames 1 and 2 (full updates that leave a plan), then ``frames``, each equal to the core;
+    returns the full updates of those."""
+    scene.frame_set(1)
+    scene.frame_set(2)
+    full = _full_updates(ext, monkeypatch)
+    for frame in frames:
+        scene.frame_set(frame)
+        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
+    return full
+
+
 def test_playback_of_animated_empties_is_replayed_and_equals_the_core(scene, ext, monkeypatch):
     plane, _collection, empties, reference = _bound()
     _keyframed(empties)
-    scene.frame_set(1)
-    scene.frame_set(2)  # the first frames update in full and leave a plan
-    full = _full_updates(ext, monkeypatch)
-    for frame in range(3, 9):
-        scene.frame_set(frame)
-        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
-    assert not full
+    assert not _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 9))
     assert plane.complex_deform.last_error == ""
 
 
@@ -202,13 +208,7 @@ def test_playback_of_an_animated_plane_is_a_full_update(scene, ext, monkeypatch)
     plane.keyframe_insert("location", frame=1)
     plane.location.x += 0.3
     plane.keyframe_insert("location", frame=9)
-    scene.frame_set(1)
-    scene.frame_set(2)
-    full = _full_updates(ext, monkeypatch)
-    for frame in range(3, 6):
-        scene.frame_set(frame)
-        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
-    assert len(full) == 3
+    assert len(_played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 6))) == 3
 
 
 def test_an_animated_camera_and_a_moving_mesh_elsewhere_do_not_stop_the_replays(scene, ext, monkeypatch):
@@ -224,10 +224,4 @@ def test_an_animated_camera_and_a_moving_mesh_elsewhere_do_not_stop_the_replays(
         obj.keyframe_insert("location", frame=1)
         obj.location.y += 1.0
         obj.keyframe_insert("location", frame=9)
-    scene.frame_set(1)
-    scene.frame_set(2)
-    full = _full_updates(ext, monkeypatch)
-    for frame in range(3, 7):
-        scene.frame_set(frame)
-        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
-    assert not full
+    assert not _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 7))
