@@ -38,7 +38,7 @@ def steps(ext, obj, depsgraph) -> dict:
     settings, mesh = obj.complex_deform, obj.data
     item, data = evaluate._rest_for(obj, settings)
     with inputs.shared_reads(depsgraph):
-        key, targets, derivatives, to_local, depths, _signature = evaluate._frame_state(obj, settings, item, depsgraph)
+        key, targets, derivatives, to_local = evaluate._frame_state(obj, settings, item, depsgraph)[:4]
     deformer = ext.runtime.deformer(item, key, None)
     moved = deformer.deform(targets, derivatives)
     positions = evaluate._mesh_local(item, to_local, moved)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,7 +60,7 @@ def build_deformer(data: rest.Rest, key: tuple, derivative: bool = False):
     if layout is not None:
         return bezier.compose(build_deformer(data, key[:-1], derivative), scene_io.bezier_map(layout), data.cage)
     spec = methods.by_blender_id(key[0])
-    xy = scene_io.to_plane(data.xyz)
+    xy = data.xy
     if not spec.available:
         raise Fault(f"the {spec.label} method needs {spec.requires}, which this Blender does not include; "
                          "pick another Method")
@@ -191,7 +192,7 @@ def bind(obj, depsgraph) -> rest.Rest:
                      lambda: core.live(deformer))
     # The mesh shows its rest shape, which is what the current targets give:
     # remember that, so the update that follows the bind does not rewrite it.
-    item.signature = _frame_state(obj, settings, item, depsgraph)[-1]
+    item.signature = _frame_state(obj, settings, item, depsgraph).signature
     item.written = scene_io.mesh_positions(obj.data)
     runtime.set_status(obj.name, "")
     runtime.add_bound(obj.name)
@@ -375,8 +376,21 @@ def _frame_now(settings, data: rest.Rest, depsgraph) -> tuple[np.ndarray, np.nda
     return frame_inputs.rigid_frame(matrix)
 
 
-def _frame_state(obj, settings, item, depsgraph):
-    """Everything the next write depends on, and a signature of it to skip repeats."""
+class FrameState(NamedTuple):
+    """Everything the next write depends on (``_frame_state``), and a signature of it to skip repeats."""
+
+    key: tuple
+    targets: np.ndarray
+    derivatives: np.ndarray | None
+    to_local: np.ndarray
+    depths: np.ndarray | None
+    signature: tuple
+    empties: frame_inputs.Empties | None  # the bound control empties (None for a cage method)
+    frame_inverse: np.ndarray
+    fixed: np.ndarray | None  # which empties' rotation is Fixed (None: the method takes no rotation)
+
+
+def _frame_state(obj, settings, item, depsgraph) -> FrameState:
     spec = frame_inputs.method_spec(settings)
     empties = _bound_empties(settings, item) if spec.driven_by == CONTROLS else None
     key = settings_key(settings, empties, spec)
@@ -389,7 +403,7 @@ def _frame_state(obj, settings, item, depsgraph):
     depths = _control_depths(settings, item)
     signature = (key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(), to_local.tobytes(),
                  None if depths is None else depths.tobytes())
-    return key, targets, derivatives, to_local, depths, signature
+    return FrameState(key, targets, derivatives, to_local, depths, signature, empties, frame_inverse, fixed)
 
 
 def _control_depths(settings, item: runtime.Entry) -> np.ndarray | None:
@@ -406,10 +420,9 @@ def _depth_offsets(mesh, item, depths: np.ndarray) -> np.ndarray:
     """
     data = item.rest
     if item.depth_weights is None:
-        rest_xy = data.xyz[:, 0] + 1j * data.xyz[:, 1]
-        triangles, _areas = overlay.triangles_of(mesh, item.bind_id, rest_xy)
-        on_this_plane = depth.on_mesh(rest_xy, triangles, data.controls)
-        item.depth_weights = depth.influence(data.cage if data.cage.size else None, rest_xy, data.controls,
+        triangles, _areas = overlay.triangles_of(mesh, item.bind_id, data.xy)
+        on_this_plane = depth.on_mesh(data.xy, triangles, data.controls)
+        item.depth_weights = depth.influence(data.cage if data.cage.size else None, data.xy, data.controls,
                                              active=on_this_plane)
     # One size for every plane that shares the cage (or the controls): their depths stack alike.
     outline = data.cage if data.cage.size else data.controls
@@ -494,13 +507,14 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
         item.signature, item.showing_rest = None, True
         return True
     item.showing_rest = False
-    key, targets, derivatives, to_local, depths, signature = _frame_state(obj, settings, item, depsgraph)
-    if signature == item.signature:
+    state = _frame_state(obj, settings, item, depsgraph)
+    if state.signature == item.signature:
         return False
-    if not _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=depths, source=source):
+    if not _write_frame(obj, item, state.key, state.targets, state.derivatives, state.to_local, state.signature,
+                        depths=state.depths, source=source):
         return False
     if make_plan:  # (not for renders: they update in full, a plan would go unused)
-        item.plan = _plan(settings, item, key, depths, to_local, depsgraph)
+        item.plan = _plan(settings, item, state, depsgraph)
     return True
 
 
@@ -521,25 +535,22 @@ class Plan:
 
     key: tuple
     inputs_ids: tuple  # the Controls collection's and the cage's (None without one)
-    fixed: tuple  # frame_inputs.rotations_fixed of the empties
     frame_inverse: np.ndarray
     to_local: np.ndarray
     to_local_bytes: bytes
-    inputs_key: tuple  # frame_inputs.control_inputs_key
+    inputs_key: tuple  # frame_inputs.control_inputs_key (with the Fixed flags the method reads)
 
 
-def _plan(settings, item: runtime.Entry, key: tuple, depths, to_local, depsgraph) -> Plan | None:
+def _plan(settings, item: runtime.Entry, state: FrameState, depsgraph) -> Plan | None:
     """A plan for this plane's drags, or None where a replay could miss an input: a cage
     method (the curve's points), a Depth (animated values), shape keys, a render."""
-    spec, data = frame_inputs.method_spec(settings), item.rest
-    if spec.driven_by != CONTROLS or depths is not None or data.keys or settings.controls is None or \
+    if state.empties is None or state.depths is not None or item.rest.keys or settings.controls is None or \
             depsgraph.mode != "VIEWPORT":
         return None
-    empties = _bound_empties(settings, item)
-    frame_inverse = _frame_now(settings, data, depsgraph)[1]
-    fixed = np.array(key[-1], bool) if spec.takes_control_rotation else None
-    return Plan(key, _inputs_ids(settings), frame_inputs.rotations_fixed(empties), frame_inverse, to_local,
-                to_local.tobytes(), frame_inputs.control_inputs_key(empties.key[1], frame_inverse, fixed, data.axes))
+    inputs_key = frame_inputs.control_inputs_key(state.empties.key[1], state.frame_inverse, state.fixed,
+                                                 item.rest.axes)
+    return Plan(state.key, _inputs_ids(settings), state.frame_inverse, state.to_local, state.to_local.tobytes(),
+                inputs_key)
 
 
 def _inputs_ids(settings) -> tuple:
@@ -568,7 +579,8 @@ def _replay(obj, depsgraph) -> bool | None:
     empties = _planned_empties(plan, settings, item, bpy.data.objects)
     if empties is None:
         return None
-    if frame_inputs.depths(empties) is not None or frame_inputs.rotations_fixed(empties) != plan.fixed:
+    fixed = frame_inputs.fixed_flags(plan.inputs_key)
+    if frame_inputs.depths(empties) is not None or (fixed and frame_inputs.rotations_fixed(empties) != fixed):
         return None  # an animated (or driven) Depth or Rotation: not in the transforms
     if not scene_io.shows(obj.data, item.written):
         return None  # changed outside (a script need not tell the depsgraph): the full update says so
@@ -624,8 +636,7 @@ def _write_frame(obj, item, key, targets, derivatives, to_local, signature, dept
 
 def _folds_between_vertices(mesh, item, moved: np.ndarray) -> bool:
     """True when a triangle of the mesh flips under ``moved`` (plane positions of its vertices)."""
-    rest_xy = item.rest.xyz[:, 0] + 1j * item.rest.xyz[:, 1]
-    triangles, rest_areas = overlay.triangles_of(mesh, item.bind_id, rest_xy)
+    triangles, rest_areas = overlay.triangles_of(mesh, item.bind_id, item.rest.xy)
     return bool(distortion.flipped(rest_areas, distortion.signed_areas(moved, triangles)).any())
 
 

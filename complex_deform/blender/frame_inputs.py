@@ -164,6 +164,11 @@ def control_inputs_key(empty_ids: tuple, frame_inverse: np.ndarray, fixed, rest_
             rest_axes.tobytes())
 
 
+def fixed_flags(key: tuple) -> tuple[bool, ...]:
+    """The Fixed flags a ``control_inputs_key`` was made with (empty for a method without rotations)."""
+    return key[3]
+
+
 def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.ndarray, rest_axes: np.ndarray):
     """Control empties' targets, derivative targets (None without a Fixed control) and the deformer's
     input vector (both, in that order, as ``Deformer.input_vector`` has them) in a binding's frame;
@@ -173,7 +178,7 @@ def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.nd
 
     Python floats, not NumPy: six empties are a few dozen multiplications, where each NumPy call
     costs more than all of them (the matrices hold float32, so float64 here loses nothing)."""
-    fixed = key[3]  # (see control_inputs_key)
+    fixed = fixed_flags(key)
 
     def read():
         (r00, r01, r02, t0), (r10, r11, r12, t1) = frame_inverse[:2].tolist()

@@ -43,8 +43,7 @@ def refresh(obj, item, key, targets=None, derivatives=None, moved=None, deformer
     """
     if not obj.complex_deform.show_distortion:
         return
-    data = item.rest
-    rest_xy = data.xyz[:, 0] + 1j * data.xyz[:, 1]
+    rest_xy = item.rest.xy
     singular = None
     if key is None:
         moved, scale = rest_xy, np.ones(rest_xy.size)

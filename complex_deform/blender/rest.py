@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import uuid
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -37,6 +38,11 @@ class Rest:
     @property
     def n_vertices(self) -> int:
         return self.positions.shape[0]
+
+    @cached_property
+    def xy(self) -> np.ndarray:
+        """(m,) complex, the points in the plane (``xyz``'s x + i y), converted once."""
+        return self.xyz[:, 0] + 1j * self.xyz[:, 1]
 
 
 def is_bound(settings) -> bool:
