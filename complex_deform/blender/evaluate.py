@@ -17,6 +17,9 @@ from .. import core
 from ..core import bezier, depth, distortion, mesh_image, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
+
+# What alone moved a plane in an update (``_inputs_moved``): a replay can then follow.
+EMPTIES_MOVED, CAGE_MOVED = "empties", "cage points"
 from .messages import ARTIST_ERRORS, FOLD_BETWEEN_VERTICES, Fault, artist_message, internal_error
 
 
@@ -319,18 +322,19 @@ def _rest_for(obj, settings) -> tuple[runtime.Entry, rest.Rest]:
     return item, item.rest
 
 
-def update(obj, depsgraph, edit: bool = False, only_empties_moved: bool = False) -> bool:
+def update(obj, depsgraph, edit: bool = False, moved_by: str | None = None) -> bool:
     """Deform ``obj`` for the current scene state; True if its vertices were written.
 
     ``edit``: a full update leaves a plan (on an edit, or playback in the viewport);
-    ``only_empties_moved``: of what can move ``obj``, the depsgraph updated transforms of
-    empties alone (a drag of controls, or a frame of their animation), so that plan can
-    replay the frame.  Never raises: scene problems become the object's status (shown in
-    the panel), and the mesh keeps its last valid shape.
+    ``moved_by``: of what can move ``obj``, the depsgraph updated only control empties'
+    transforms (``EMPTIES_MOVED``: a drag of controls, or a frame of their animation) or also the
+    cage's points (``CAGE_MOVED``), so the plan can replay the frame (``_inputs_moved``).  Never
+    raises: scene problems become the object's status (shown in the panel), and the mesh
+    keeps its last valid shape.
     """
     name = obj.name
     try:
-        written = _replay(obj, depsgraph) if only_empties_moved else None
+        written = _replay(obj, depsgraph, moved_by == CAGE_MOVED) if moved_by else None
         if written is None:
             written = _update(obj, depsgraph, edit)
         changed = runtime.set_status(name, "")
@@ -518,19 +522,21 @@ def _update(obj, depsgraph, make_plan: bool = False) -> bool:
     return True
 
 
-# --- a drag of control empties (or their animation): the frame replayed ----------
+# --- a drag of control empties or cage points (or their animation): the frame replayed ----------
 
 @dataclass(frozen=True)
 class Plan:
-    """What a full update found, for the updates that only move this plane's control empties.
+    """What a full update found, for the updates that only move this plane's control empties
+    (a control plan) or its cage's points (a cage plan).
 
     While nothing else changes (the depsgraph's updates, of a drag or of a frame of
-    playback, are empties' transforms), the plane, its settings, its binding frame and the
-    Controls collection are as they were: a replay reads the empties, multiplies and
-    writes.  Session ids, not Blender data, are kept (data goes stale on undo); a replay
-    that finds them or the empties (the entry's ``empties_seen``) changed, a Depth or
-    Rotation changed (animated values are not transforms), the plane in Edit Mode or its
-    vertices changed outside, goes the full way.
+    playback, are empties' transforms, or the cage curve's geometry), the plane, its settings,
+    its binding frame and the Controls collection are as they were: a replay reads the empties
+    or the curve's points, multiplies and writes.  Session ids, not Blender data, are kept (data
+    goes stale on undo); a replay that finds them or the empties (the entry's ``empties_seen``)
+    changed, a Depth or Rotation changed (animated values are not transforms), a cage that no
+    longer reads exactly or has other points, the plane in Edit Mode or its vertices changed
+    outside, goes the full way.
     """
 
     key: tuple
@@ -538,61 +544,92 @@ class Plan:
     frame_inverse: np.ndarray
     to_local: np.ndarray
     to_local_bytes: bytes
-    inputs_key: tuple  # frame_inputs.control_inputs_key (with the Fixed flags the method reads)
+    inputs_key: tuple | None  # a control plan's frame_inputs.control_inputs_key (with the Fixed flags)
+    cage_to_frame: np.ndarray | None = None  # a cage plan's map from the cage object's space to the frame
+    cage_layout: tuple | None = None  # a cage plan's Bézier layout where the targets are its controls
 
 
 def _plan(settings, item: runtime.Entry, state: FrameState, depsgraph) -> Plan | None:
-    """A plan for this plane's drags, or None where a replay could miss an input: a cage
-    method (the curve's points), a Depth (animated values), shape keys, a render."""
-    if state.empties is None or state.depths is not None or item.rest.keys or settings.controls is None or \
-            depsgraph.mode != "VIEWPORT":
+    """A plan for this plane's drags, or None where a replay could miss an input: a Depth
+    (animated values), shape keys, a cage read through its evaluation (hooks, modifiers), a render."""
+    data = item.rest
+    if state.depths is not None or data.keys or depsgraph.mode != "VIEWPORT":
         return None
-    inputs_key = frame_inputs.control_inputs_key(state.empties.key[1], state.frame_inverse, state.fixed,
-                                                 item.rest.axes)
-    return Plan(state.key, _inputs_ids(settings), state.frame_inverse, state.to_local, state.to_local.tobytes(),
-                inputs_key)
+    common = (state.key, _inputs_ids(settings), state.frame_inverse, state.to_local, state.to_local.tobytes())
+    if state.empties is not None:
+        if settings.controls is None:
+            return None
+        return Plan(*common, frame_inputs.control_inputs_key(state.empties.key[1], state.frame_inverse,
+                                                             state.fixed, data.axes))
+    cage = settings.cage
+    if cage is None or not scene_io.points_are_exact(cage, depsgraph):
+        return None
+    return Plan(*common, None, state.frame_inverse @ frame_inputs.matrix_world(cage, depsgraph),
+                _bezier_layout(state.key))
 
 
 def _inputs_ids(settings) -> tuple:
-    cage = settings.cage
-    return settings.controls.session_uid, None if cage is None else cage.session_uid
+    controls, cage = settings.controls, settings.cage
+    return None if controls is None else controls.session_uid, None if cage is None else cage.session_uid
 
 
-def _planned_empties(plan: Plan, settings, item: runtime.Entry, objects):
-    """The plan's empties, or None when one was renamed, deleted, Controls' members changed, or
-    Controls or Cage were set to something else (a script may set them without telling the depsgraph)."""
-    if settings.controls is None or _inputs_ids(settings) != plan.inputs_ids or not item.empties_seen:
+def _planned_empties(settings, item: runtime.Entry, objects):
+    """The plan's empties, or None when one was renamed, deleted or Controls' members changed."""
+    if settings.controls is None or not item.empties_seen:
         return None
     return frame_inputs.planned_empties(settings.controls, *item.empties_seen, objects)
 
 
-def _replay(obj, depsgraph) -> bool | None:
-    """The update of a plane whose control empties alone moved, by its plan; True if written,
-    False if nothing changed, None when the full update must run."""
-    import bpy
-
+def _replay(obj, depsgraph, cage_changed: bool = False) -> bool | None:
+    """The update of a plane whose control empties (or, ``cage_changed``, also its cage's points) alone
+    moved, by its plan; True if written, False if nothing changed, None when the full update must run."""
     settings = obj.complex_deform
     item = runtime.entry(obj.name, rest.bind_id(settings))
     plan = item.plan
     if plan is None or item.written is None or obj.mode == "EDIT" or depsgraph.mode != "VIEWPORT":
         return None
-    empties = _planned_empties(plan, settings, item, bpy.data.objects)
-    if empties is None:
-        return None
-    fixed = frame_inputs.fixed_flags(plan.inputs_key)
-    if frame_inputs.depths(empties) is not None or (fixed and frame_inputs.rotations_fixed(empties) != fixed):
-        return None  # an animated (or driven) Depth or Rotation: not in the transforms
-    if not scene_io.shows(obj.data, item.written):
-        return None  # changed outside (a script need not tell the depsgraph): the full update says so
-    read = frame_inputs.control_inputs(plan.inputs_key, empties, depsgraph, plan.frame_inverse, item.rest.axes)
-    if read is None:
-        return None  # an empty not evaluated here, or out of range: the full update says which
+    if _inputs_ids(settings) != plan.inputs_ids:
+        return None  # Controls or Cage set to something else (a script may do it without telling the depsgraph)
+    if plan.inputs_key is None:
+        read = _cage_inputs(settings, item, plan, depsgraph)
+    elif cage_changed:
+        return None  # a control plan's cage changed: the full update checks it
+    else:
+        read = _control_inputs(settings, item, plan, depsgraph)
+    if read is None or not scene_io.shows(obj.data, item.written):
+        return None  # (changed outside: a script need not tell the depsgraph; the full update says so)
     targets, derivatives, inputs = read
     signature = (plan.key, targets.tobytes(), None if derivatives is None else derivatives.tobytes(),
                  plan.to_local_bytes, None)
     if signature == item.signature:
         return False
     return _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan, inputs=inputs)
+
+
+def _control_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
+    """A control plan's targets, derivative targets and input vector, or None (the full update says why)."""
+    import bpy
+
+    empties = _planned_empties(settings, item, bpy.data.objects)
+    if empties is None:
+        return None
+    fixed = frame_inputs.fixed_flags(plan.inputs_key)
+    if frame_inputs.depths(empties) is not None or (fixed and frame_inputs.rotations_fixed(empties) != fixed):
+        return None  # an animated (or driven) Depth or Rotation: not in the transforms
+    # None where an empty is not evaluated here, or a value is out of range.
+    return frame_inputs.control_inputs(plan.inputs_key, empties, depsgraph, plan.frame_inverse, item.rest.axes)
+
+
+def _cage_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
+    """A cage plan's targets (the cage's points, or a Bézier cage's controls), or None where the cage
+    is no longer one the replay can read (the full update says why)."""
+    cage = settings.cage
+    if frame_inputs.cage_problem(cage):
+        return None
+    layout = plan.cage_layout
+    count = item.rest.cage.size if layout is None else 3 * layout[1]
+    targets = frame_inputs.cage_targets(cage, depsgraph, plan.cage_to_frame, layout, count)
+    return None if targets is None else (targets, None, None)
 
 
 def _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=None, source=None,
@@ -682,24 +719,28 @@ def is_touched(obj, changed: set[int]) -> bool:
     return not changed.isdisjoint(frame_inputs.driver_ids(settings.cage, settings.controls))
 
 
-def _moved_only_by_empties(obj, others: set[int]) -> bool:
-    """True when none of ``others`` (what the depsgraph changed besides empties' transforms, collections
-    and actions) is ``obj``, its mesh or its cage: what else changed (a camera, another plane) cannot
-    move it, so its plan may replay the frame (the replay checks the empties themselves)."""
+def _inputs_moved(obj, others: set[int], moved: set[int]) -> str | None:
+    """What of ``obj``'s inputs alone an update changed: ``EMPTIES_MOVED`` when none of ``others`` (what the
+    depsgraph changed besides empties' transforms, collections and actions) is ``obj``, its mesh or its
+    cage (what else changed, a camera or another plane, cannot move it); ``CAGE_MOVED`` when the cage's curve
+    changed too but the cage object did not move (``moved``: objects whose transform changed); else None.
+    A replay checks the empties or the curve themselves."""
     if not others:
-        return True
+        return EMPTIES_MOVED
     if obj.session_uid in others or obj.data.session_uid in others:
-        return False
+        return None
     cage = obj.complex_deform.cage
-    return cage is None or (cage.session_uid not in others and cage.data.session_uid not in others)
+    if cage is None or (cage.session_uid not in others and cage.data.session_uid not in others):
+        return EMPTIES_MOVED
+    return None if cage.session_uid in moved else CAGE_MOVED
 
 
 def update_scene(depsgraph, changed: set[int] | None = None, others: set[int] | None = None,
-                 plan: bool | None = None) -> int:
+                 moved: frozenset[int] = frozenset(), plan: bool | None = None) -> int:
     """Update bound objects of the depsgraph's scene (only those touched by ``changed``); count written.
-    ``others``: what the depsgraph changed besides empties' transforms, collections and actions (None:
-    unknown, every plane updates in full); ``plan``: leave plans for replays (default: on an edit,
-    where ``changed`` is given)."""
+    ``others``: what the depsgraph changed besides empties' transforms, collections and actions, and
+    ``moved``: the objects whose transform it changed (``others`` None: unknown, every plane updates in
+    full); ``plan``: leave plans for replays (default: on an edit, where ``changed`` is given)."""
     import bpy
 
     scene_objects = depsgraph.scene.objects
@@ -710,8 +751,8 @@ def update_scene(depsgraph, changed: set[int] | None = None, others: set[int] | 
                 continue
             if changed is not None and not is_touched(obj, changed):
                 continue
-            replay = others is not None and _moved_only_by_empties(obj, others)
-            if update(obj, depsgraph, changed is not None if plan is None else plan, replay):
+            moved_by = None if others is None else _inputs_moved(obj, others, moved)
+            if update(obj, depsgraph, changed is not None if plan is None else plan, moved_by):
                 frame_inputs.note_written(obj)
                 written += 1
     return written

@@ -79,6 +79,26 @@ def cage_controls(cage, depsgraph):
     return _memo(("controls of", cage.session_uid), depsgraph, lambda: scene_io.cage_controls_world(cage, depsgraph))
 
 
+def cage_targets(cage, depsgraph, to_frame: np.ndarray, layout: tuple | None, count: int) -> np.ndarray | None:
+    """A cage's evaluated points in a binding frame (``to_frame``: from the cage object's space), read
+    from its spline; for a Bézier ``layout`` (a linear method's) its controls and handles instead.  None
+    where the points must come from the evaluation (``scene_io.points_are_exact``), or they are no
+    longer ``count`` points or that layout: the full update says why.  Once per pass."""
+    def read():
+        evaluated = cage.evaluated_get(depsgraph)
+        if not evaluated.is_evaluated or not scene_io.points_are_exact(cage, depsgraph):
+            return None
+        points, found = scene_io.spline_points(evaluated.data.splines[0])
+        if layout is None and found is not None:
+            points = scene_io.bezier_map(found) @ points
+        elif found != layout:
+            return None
+        if points.shape[0] != count:
+            return None
+        return scene_io.to_plane(scene_io.transform(to_frame, points))
+    return _memo(("cage targets", cage.session_uid, to_frame.tobytes(), layout, count), depsgraph, read)
+
+
 def control_empties(collection) -> list:
     if collection is None:
         return []

@@ -30,18 +30,23 @@ def _guarded(function):
     return run
 
 
-def _changed_ids(depsgraph) -> tuple[set[int], set[int]]:
-    """Session ids of what the update changed, and of those changed otherwise than as an empty's
-    transform, a collection or an action: with none of the latter on a plane (its object, mesh or
-    cage), only its control empties moved (a drag, or a frame of their animation)."""
-    changed, others = set(), set()
+def _changed_ids(depsgraph) -> tuple[set[int], set[int], set[int]]:
+    """Session ids of what the update changed; of those changed otherwise than as an empty's
+    transform, a collection or an action (with none of these on a plane, its object, mesh or
+    cage, only its control empties moved: a drag, or a frame of their animation); and of the
+    objects whose transform changed (a cage among ``others`` that is not one of them changed
+    only as a curve: its points moved)."""
+    changed, others, moved = set(), set(), set()
     object_type, moved_with_empties = bpy.types.Object, (bpy.types.Collection, bpy.types.Action)
     for update in depsgraph.updates:
         original = update.id.original
         uid = original.session_uid
         changed.add(uid)
         if isinstance(original, object_type):
-            if original.type != "EMPTY" or not update.is_updated_transform:
+            transformed = update.is_updated_transform
+            if transformed:
+                moved.add(uid)
+            if original.type != "EMPTY" or not transformed:
                 others.add(uid)  # (an empty turned reports geometry too: it has none to change)
             if original.type == "MESH":
                 # A bound object the registry does not know (duplicated, appended, redone).
@@ -49,7 +54,7 @@ def _changed_ids(depsgraph) -> tuple[set[int], set[int]]:
                     runtime.invalidate_registry()
         elif not isinstance(original, moved_with_empties):
             others.add(uid)
-    return changed, others
+    return changed, others, moved
 
 
 @persistent
@@ -70,7 +75,7 @@ def _run_update(depsgraph, only_changed):
         if only_changed:
             evaluate.update_scene(depsgraph, *_changed_ids(depsgraph))
         elif depsgraph.mode == "VIEWPORT":  # playback: every plane, replayed where only its empties moved
-            evaluate.update_scene(depsgraph, None, _changed_ids(depsgraph)[1], plan=True)
+            evaluate.update_scene(depsgraph, None, *_changed_ids(depsgraph)[1:], plan=True)
         else:
             evaluate.update_scene(depsgraph)
 

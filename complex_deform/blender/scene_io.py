@@ -82,7 +82,7 @@ def not_evaluated(obj, depsgraph, role: str, fix: str) -> Fault:
 def cage_world(cage, depsgraph) -> np.ndarray:
     """The evaluated cage (hooks, shape keys, animation applied) as a world-space polyline ``(n, 3)``."""
     evaluated = cage.evaluated_get(depsgraph)
-    if evaluated.is_evaluated and _points_are_exact(cage, depsgraph):
+    if evaluated.is_evaluated and points_are_exact(cage, depsgraph):
         return transform(as_array(evaluated.matrix_world), _spline_polyline(evaluated.data.splines[0]))
     mesh = evaluated.to_mesh() if evaluated.is_evaluated else None
     if mesh is None:
@@ -100,7 +100,7 @@ def cage_world(cage, depsgraph) -> np.ndarray:
     return transform(as_array(evaluated.matrix_world), co.reshape(-1, 3).astype(np.float64))
 
 
-def _points_are_exact(cage, depsgraph) -> bool:
+def points_are_exact(cage, depsgraph) -> bool:
     """True when the evaluated curve's own points give what ``to_mesh`` would (no evaluation needed).
 
     Anything that moves points during evaluation takes the evaluated path:
@@ -141,12 +141,18 @@ _BEZIER_MAPS: dict[tuple, np.ndarray] = {}  # (points, resolution, straight segm
 
 def _spline_polyline(spline) -> np.ndarray:
     """The points Blender evaluates a Poly or cyclic Bézier spline to, ``(k, 3)`` in the object's space."""
-    if spline.type == "POLY":
-        co = np.empty(len(spline.points) * 4, dtype=np.float32)
-        spline.points.foreach_get("co", co)
-        return co.reshape(-1, 4)[:, :3].astype(np.float64)
-    controls, layout = _bezier_controls(spline)
-    return bezier_map(layout) @ controls
+    points, layout = spline_points(spline)
+    return points if layout is None else bezier_map(layout) @ points
+
+
+def spline_points(spline) -> tuple[np.ndarray, tuple | None]:
+    """A Poly spline's points ``(k, 3)`` and None, or a cyclic Bézier spline's controls and layout
+    (``_bezier_controls``), in the object's space."""
+    if spline.type != "POLY":
+        return _bezier_controls(spline)
+    co = np.empty(len(spline.points) * 4, dtype=np.float32)
+    spline.points.foreach_get("co", co)
+    return co.reshape(-1, 4)[:, :3].astype(np.float64), None
 
 
 def _bezier_controls(spline) -> tuple[np.ndarray, tuple]:
@@ -184,7 +190,7 @@ def cage_controls_world(cage, depsgraph) -> tuple[np.ndarray, tuple] | None:
     if cage.type != "CURVE" or len(cage.data.splines) != 1 or cage.data.splines[0].type != "BEZIER":
         return None  # first: a Poly cage is read by cage_world, which checks exactness itself
     evaluated = cage.evaluated_get(depsgraph)
-    if not evaluated.is_evaluated or not _points_are_exact(cage, depsgraph):
+    if not evaluated.is_evaluated or not points_are_exact(cage, depsgraph):
         return None
     controls, layout = _bezier_controls(evaluated.data.splines[0])
     return transform(as_array(evaluated.matrix_world), controls), layout

@@ -16,12 +16,14 @@ def _module(ext, name):
     return importlib.import_module(f"{ext.__name__}.blender.{name}")
 
 
-def _count_cage_reads(scene_io, monkeypatch) -> list:
-    """Calls of either cage reader (evaluated points, or a Bézier cage's controls) are appended here."""
+def _count_cage_reads(ext, monkeypatch) -> list:
+    """Calls of every cage reader (evaluated points, or a Bézier cage's controls, in a full update;
+    the spline's points in a replay) are appended here."""
     reads = []
-    for name in ("cage_world", "cage_controls_world"):
-        real = getattr(scene_io, name)
-        monkeypatch.setattr(scene_io, name, lambda *args, real=real: reads.append(1) or real(*args))
+    for module, name in (("scene_io", "cage_world"), ("scene_io", "cage_controls_world"),
+                         ("frame_inputs", "cage_targets")):
+        real = getattr(_module(ext, module), name)
+        monkeypatch.setattr(_module(ext, module), name, lambda *args, real=real: reads.append(1) or real(*args))
     return reads
 
 
@@ -67,7 +69,7 @@ def test_cage_points_read_directly_equal_blenders_evaluation(scene, ext, kind):
     for frame in (1, 3, 5):
         scene.frame_set(frame)
         depsgraph = bpy.context.evaluated_depsgraph_get()
-        assert scene_io._points_are_exact(cage, depsgraph)  # the direct read is what is tested
+        assert scene_io.points_are_exact(cage, depsgraph)  # the direct read is what is tested
         expected = np.array([tuple(p) for p in bs.cage_points_world(cage)])
         got = scene_io.cage_world(cage, depsgraph)
         assert got.shape == expected.shape
@@ -88,18 +90,17 @@ def test_a_hooked_cage_goes_through_the_evaluation(scene, ext):
     modifier.vertex_indices_set([0, 1, 2])  # the first point and its handles
     bpy.context.view_layer.update()
     depsgraph = bpy.context.evaluated_depsgraph_get()
-    assert not scene_io._points_are_exact(cage, depsgraph)
+    assert not scene_io.points_are_exact(cage, depsgraph)
     expected = np.array([tuple(p) for p in bs.cage_points_world(cage)])
     assert np.abs(scene_io.cage_world(cage, depsgraph) - expected).max() < 1e-6
 
 
 def test_the_update_our_write_triggers_reads_no_inputs(scene, ext, monkeypatch):
-    scene_io = _module(ext, "scene_io")
     plane = bs.grid()
     cage = bs.bezier_circle(radius=2.2)
     assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
     point = cage.data.splines[0].bezier_points[0]
-    reads = _count_cage_reads(scene_io, monkeypatch)
+    reads = _count_cage_reads(ext, monkeypatch)
     point.co.x -= 0.3
     cage.data.update_tag()
     before = bs.data_positions(plane)
@@ -116,12 +117,11 @@ def test_the_update_our_write_triggers_reads_no_inputs(scene, ext, monkeypatch):
 
 
 def test_planes_sharing_a_cage_read_it_once_per_update(scene, ext, monkeypatch):
-    scene_io = _module(ext, "scene_io")
     cage = bs.bezier_circle(radius=3.0)
     planes = [bs.grid(name=f"Part{index}", size=1.0, location=(x, 0, 0)) for index, x in enumerate((-1.2, 0, 1.2))]
     for plane in planes:
         assert bs.bind(plane, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
-    reads = _count_cage_reads(scene_io, monkeypatch)
+    reads = _count_cage_reads(ext, monkeypatch)
     before = [bs.data_positions(plane) for plane in planes]
     cage.data.splines[0].bezier_points[1].co.y += 0.4
     cage.data.update_tag()

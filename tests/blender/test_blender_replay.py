@@ -225,3 +225,90 @@ def test_an_animated_camera_and_a_moving_mesh_elsewhere_do_not_stop_the_replays(
         obj.location.y += 1.0
         obj.keyframe_insert("location", frame=9)
     assert not _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 7))
+
+
+# --- a cage method: a drag of the cage's points replays too ---------------------------------
+
+def _cage_bound(method, kind):
+    plane = bs.grid(subdivisions=12)
+    if kind == "POLY":
+        cage = bs.poly_cage([(1.8 * np.cos(t), 1.6 * np.sin(t)) for t in np.linspace(0, 2 * np.pi, 9)[:-1]])
+    else:
+        cage = bs.bezier_circle(radius=1.8)
+    reference = bs.Reference(plane, cage, method.lower(), cage=cage)
+    assert bs.bind(plane, cage=cage, method=method) == {"FINISHED"}
+    bpy.context.view_layer.update()
+    spline = cage.data.splines[0]
+    points = list(spline.points if kind == "POLY" else spline.bezier_points)
+    return plane, cage, points, reference
+
+
+def _drag_points(cage, points, step):
+    point = points[step % len(points)]
+    point.co.x += 0.05 * (1 + step)
+    point.co.y -= 0.03
+    if hasattr(point, "handle_left"):  # a Bézier point's handles move with it, as in the viewport
+        point.handle_left.x += 0.05 * (1 + step)
+        point.handle_right.y -= 0.02
+    cage.data.update_tag()
+    bpy.context.view_layer.update()
+
+
+@pytest.mark.parametrize("method, kind", [("CAUCHY_GREEN", "POLY"), ("CAUCHY_GREEN", "BEZIER"),
+                                          ("SZEGO", "BEZIER"), ("MEAN_VALUE", "BEZIER")])
+def test_a_drag_of_cage_points_is_replayed_and_equals_the_core(scene, ext, monkeypatch, method, kind):
+    """A linear method on a Bézier cage replays on its controls and handles, the others on the
+    evaluated points; every frame as the core gives it on the points read with mathutils."""
+    plane, cage, points, reference = _cage_bound(method, kind)
+    full = _full_updates(ext, monkeypatch)
+    _drag_points(cage, points, 0)  # the first drag after bind: the plan is made by a full update
+    made = len(full)
+    for step in range(1, 6):
+        _drag_points(cage, points, step)
+        expected = reference.expected(bs.cage_points_world(cage))
+        assert np.abs(bs.positions(plane) - expected).max() < TIGHT, step
+    assert len(full) == made  # every later frame was a replay
+    assert plane.complex_deform.last_error == ""
+
+
+def test_playback_of_animated_cage_points_is_replayed_and_equals_the_core(scene, ext, monkeypatch):
+    plane, cage, points, reference = _cage_bound("CAUCHY_GREEN", "POLY")
+    for index, point in enumerate(points):
+        point.keyframe_insert("co", frame=1)
+        point.co.x += 0.05 * (index % 3)
+        point.keyframe_insert("co", frame=9)
+    scene.frame_set(1)
+    scene.frame_set(2)
+    full = _full_updates(ext, monkeypatch)
+    for frame in range(3, 9):
+        scene.frame_set(frame)
+        assert np.abs(bs.positions(plane) - reference.expected(bs.cage_points_world(cage))).max() < TIGHT, frame
+    assert not full
+
+
+CAGE_CHANGES = {
+    # Each goes the full way, which follows it or says what is wrong.
+    "the cage object moved": (lambda cage, points: setattr(cage, "location", (0.2, 0.1, 0)), ""),
+    "a modifier added (its points read through the evaluation)": (
+        lambda cage, points: cage.modifiers.new("Wave", "WAVE"), ""),
+    "a point added": (lambda cage, points: cage.data.splines[0].points.add(1), "points but was bound with"),
+    "the curve opened": (lambda cage, points: setattr(cage.data.splines[0], "use_cyclic_u", False), "open curve"),
+}
+
+
+@pytest.mark.parametrize("change", CAGE_CHANGES, ids=list(CAGE_CHANGES))
+def test_a_cage_changed_otherwise_than_its_points_updates_in_full(scene, ext, monkeypatch, change):
+    plane, cage, points, reference = _cage_bound("CAUCHY_GREEN", "POLY")
+    _drag_points(cage, points, 0)
+    full = _full_updates(ext, monkeypatch)
+    make, message = CAGE_CHANGES[change]
+    make(cage, points)
+    cage.data.update_tag()
+    bpy.context.view_layer.update()
+    assert full  # not a replay
+    settings = plane.complex_deform
+    if message:
+        assert message in settings.last_error
+    else:
+        assert settings.last_error == ""
+        assert np.abs(bs.positions(plane) - reference.expected(bs.cage_points_world(cage))).max() < TIGHT
