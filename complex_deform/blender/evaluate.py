@@ -260,7 +260,6 @@ def _targets(settings, data: rest.Rest, depsgraph, frame_inverse, empties, fixed
     control points and handles, for a deformer composed with its evaluation map.
     """
     spec = spec or methods.by_blender_id(settings.method)
-    derivatives = None
     if spec.driven_by == CAGE:
         cage = settings.cage
         if cage is None:
@@ -279,14 +278,8 @@ def _targets(settings, data: rest.Rest, depsgraph, frame_inverse, empties, fixed
                         f"{data.cage.size} (points added/removed or resolution changed): Rebind")
         return frame_inputs.in_frame(("cage", cage.session_uid), depsgraph, frame_inverse, points), None, None
     key = frame_inputs.control_inputs_key(frame_inputs.empties_key(empties)[1], frame_inverse, fixed, data.axes)
-    read = frame_inputs.control_inputs(key, empties, depsgraph, frame_inverse, data.axes)
-    if read is not None:
-        return read[0], read[1], None
-    # An empty is not evaluated here, or out of range: the reads that say which.
-    locations, matrices = frame_inputs.empties_world(empties, depsgraph)
-    targets = frame_inputs.in_frame(frame_inputs.empties_key(empties), depsgraph, frame_inverse, locations)
-    if fixed is not None and fixed.any():  # the Fixed controls' turn and scale since bind
-        derivatives = scene_io.plane_axes(frame_inverse, matrices[fixed]) / data.axes[fixed]
+    targets, derivatives, _inputs = frame_inputs.control_inputs(key, empties, depsgraph, frame_inverse, data.axes,
+                                                                checked=False)
     return targets, derivatives, None
 
 

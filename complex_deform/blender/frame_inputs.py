@@ -173,11 +173,6 @@ def empties_key(empties) -> tuple:
     return "empties", tuple(None if e is None else e.session_uid for e in empties)
 
 
-def empties_world(empties, depsgraph) -> tuple[np.ndarray, np.ndarray]:
-    """``scene_io.empties_world``, once per pass for the same empties."""
-    return _memo(empties_key(empties), depsgraph, lambda: scene_io.empties_world(empties, depsgraph))
-
-
 def control_inputs_key(empty_ids: tuple, frame_inverse: np.ndarray, fixed, rest_axes: np.ndarray) -> tuple:
     """What ``control_inputs`` depends on besides the scene (a replay's plan keeps it)."""
     return ("control inputs", empty_ids, frame_inverse.tobytes(), () if fixed is None else tuple(fixed.tolist()),
@@ -189,12 +184,16 @@ def fixed_flags(key: tuple) -> tuple[bool, ...]:
     return key[3]
 
 
-def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.ndarray, rest_axes: np.ndarray):
+def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.ndarray, rest_axes: np.ndarray,
+                   checked: bool = True):
     """Control empties' targets, derivative targets (None without a Fixed control) and the deformer's
-    input vector (both, in that order, as ``Deformer.input_vector`` has them) in a binding's frame;
-    None when an empty is not evaluated here or a value is out of range (``scene_io.empties_world``
-    and the deformer's checks say which).  ``key``: ``control_inputs_key`` of the ``empties``' ids,
-    ``frame_inverse``, the Fixed flags and ``rest_axes``.  Once per pass for planes that share them.
+    input vector (both, in that order, as ``Deformer.input_vector`` has them) in a binding's frame.
+    ``key``: ``control_inputs_key`` of the ``empties``' ids, ``frame_inverse``, the Fixed flags and
+    ``rest_axes``.  Once per pass for planes that share them.
+
+    ``checked`` (a replay, which multiplies the inputs as they are): None when an empty is not
+    evaluated here or a value is out of range.  Otherwise (a full update) an empty not evaluated here
+    raises the Fault that says so, and values out of range are left to the deformer's checks.
 
     Python floats, not NumPy: six empties are a few dozen multiplications, where each NumPy call
     costs more than all of them (the matrices hold float32, so float64 here loses nothing)."""
@@ -206,20 +205,23 @@ def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.nd
         for empty, rest_axis, is_fixed in zip(empties, rest_axes.tolist(), fixed or (False,) * len(empties)):
             evaluated = empty.evaluated_get(depsgraph)
             if not evaluated.is_evaluated:
-                return None
+                if checked:
+                    return None
+                raise scene_io.not_evaluated(empty, depsgraph, "control empty", "link it back or Rebind")
             matrix = evaluated.matrix_world
             x, y, z = matrix.translation
             targets.append(complex(r00 * x + r01 * y + r02 * z + t0, r10 * x + r11 * y + r12 * z + t1))
-            if is_fixed:  # its X axis in the frame, against the one at bind
+            if is_fixed:  # its X axis in the frame, against the one at bind (none: not a number)
                 x, y, z, _ = matrix.col[0]
-                turns.append(complex(r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z) / rest_axis)
+                axis = complex(r00 * x + r01 * y + r02 * z, r10 * x + r11 * y + r12 * z)
+                turns.append(axis / rest_axis if rest_axis else complex("nan"))
         values = targets + turns
-        if not all(abs(value) <= TARGET_LIMIT for value in values):  # (also False for NaN)
+        if checked and not all(abs(value) <= TARGET_LIMIT for value in values):  # (also False for NaN)
             return None
         inputs = np.array(values, np.complex128)
         return inputs[:len(targets)], inputs[len(targets):] if turns else None, inputs
 
-    return _memo(key, depsgraph, read)
+    return _memo(key if checked else (*key, "unchecked"), depsgraph, read)
 
 
 def rotations_fixed(empties) -> tuple[bool, ...]:

@@ -62,6 +62,18 @@ def test_fault_keeps_last_shape_and_explains(scene, capfd, fault):
     assert np.array_equal(now, before)  # frozen at the last valid shape
 
 
+@pytest.mark.parametrize("method", ["P2P", "MLS_RIGID"])
+def test_an_empty_dragged_out_of_range_keeps_the_last_shape_and_explains(scene, capfd, method):
+    plane, _cage, _collection, empties = _setup(scene, method)
+    empties[0].animation_data_clear()
+    before = bs.data_positions(plane)
+    empties[0].location.x = 1e30
+    bpy.context.view_layer.update()  # a drag: replayed where a plan is kept
+    _scrub(scene, capfd)
+    assert "larger than" in plane.complex_deform.last_error
+    assert np.array_equal(bs.data_positions(plane), before)
+
+
 def test_renaming_the_cage_or_plane_keeps_working(scene, capfd):
     plane, cage, _collection, _empties = _setup(scene)
     cage.name = "NewCageName"
