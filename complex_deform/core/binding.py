@@ -78,11 +78,11 @@ class Deformer:
     compressed: compression.CompressedMatrix | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        # Column-major: a complex product with few long columns, and the live deformer's
-        # gather of the moved columns, read memory in order (2-10x faster here).  A very
-        # large matrix keeps its layout rather than be copied (its full frames go compressed).
+        # Column-major: a product by one or two long columns, and the live deformer's gather of
+        # the moved columns, read memory in order (2-10x faster here).  A very large matrix
+        # keeps its layout rather than be copied (its full frames go compressed).
         matrix = self.matrix
-        if np.iscomplexobj(matrix) and matrix.ndim == 2 and matrix.nbytes <= COLUMN_MAJOR_BYTES:
+        if matrix.ndim == 2 and matrix.nbytes <= COLUMN_MAJOR_BYTES:
             self.matrix = np.asfortranarray(matrix)
 
     @property
@@ -137,13 +137,11 @@ class Deformer:
                 result = self.compressed.matvec(values)
             else:
                 result = (self.matrix @ values.astype(self.matrix.dtype)).astype(np.complex128)
-        else:
-            xy = np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype)
-            if self.compressed is not None:
-                moved = self.compressed.matvec(xy)
-            else:
-                moved = (self.matrix @ xy).astype(np.float64)
+        elif self.compressed is not None:
+            moved = self.compressed.matvec(np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype))
             result = moved[:, 0] + 1j * moved[:, 1]
+        else:
+            result = real_product(self.matrix, values).astype(np.complex128)
         if centre:
             result += self.row_sum * centre
         if self.offset is not None:
@@ -175,6 +173,17 @@ class CallableDeformer(Deformer):
             raise InputError("derivatives: rigid MLS takes no derivative targets")
         values = self._check_targets(targets, self.n_targets, "targets")
         return self.engine.deform(values)
+
+
+def real_product(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``matrix @ (x, y)`` of a real matrix and complex ``values``, as complex in the matrix's precision:
+    two matrix-vector products, which BLAS runs 3-4x faster than one by an ``(k, 2)`` array."""
+    dtype = matrix.dtype
+    result = np.empty(matrix.shape[0], np.result_type(dtype, np.complex64))
+    parts = result.view(dtype).reshape(-1, 2)
+    parts[:, 0] = matrix @ values.real.astype(dtype)
+    parts[:, 1] = matrix @ values.imag.astype(dtype)
+    return result
 
 
 # Targets larger than this are refused: the product of a coordinate row with

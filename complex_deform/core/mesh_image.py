@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .binding import CallableDeformer, Deformer
+from .binding import CallableDeformer, Deformer, real_product
 
 # The largest W (bytes) worth building.  W has 3x the bytes of the complex matrix; it saves a few
 # NumPy calls (10-20 us here), which a cold read of the extra bytes outweighs beyond about 1 MB
@@ -85,7 +85,7 @@ class MeshImage:
         if np.iscomplexobj(matrix):
             moved = (matrix @ change.astype(matrix.dtype)).view(matrix.real.dtype).reshape(-1, 2)
         else:
-            moved = matrix @ change.view(np.float64).reshape(-1, 2).astype(matrix.dtype)
+            moved = real_product(matrix, change).view(matrix.dtype).reshape(-1, 2)
         out = moved.astype(np.float32, copy=False) @ self.linear
         out += self.base.reshape(-1, 3)
         return out
