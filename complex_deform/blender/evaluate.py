@@ -17,10 +17,10 @@ from .. import core
 from ..core import bezier, depth, distortion, mesh_image, methods
 from . import frame_inputs, guards, overlay, preferences, rest, runtime, scene_io
 from ..core.methods import CAGE, CONTROLS
+from .messages import ARTIST_ERRORS, FOLD_BETWEEN_VERTICES, Fault, artist_message, internal_error
 
 # What alone moved a plane in an update (``_inputs_moved``): a replay can then follow.
 EMPTIES_MOVED, CAGE_MOVED = "empties", "cage points"
-from .messages import ARTIST_ERRORS, FOLD_BETWEEN_VERTICES, Fault, artist_message, internal_error
 
 
 def settings_key(settings, empties=None, spec=None) -> tuple:
@@ -617,8 +617,8 @@ def _cage_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
     """A cage plan's targets (the cage's points, or a Bézier cage's controls), or None where the cage
     is no longer one the replay can read (the full update says why)."""
     cage = settings.cage
-    if frame_inputs.cage_problem(cage):
-        return None
+    if frame_inputs.cage_problem(cage) or _control_depths(settings, item) is not None:
+        return None  # (a Depth on the plane's empties, animated or driven: not in the curve's points)
     layout = plan.cage_layout
     count = item.rest.cage.size if layout is None else 3 * layout[1]
     targets = frame_inputs.cage_targets(cage, depsgraph, plan.cage_to_frame, layout, count)

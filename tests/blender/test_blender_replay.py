@@ -312,3 +312,27 @@ def test_a_cage_changed_otherwise_than_its_points_updates_in_full(scene, ext, mo
     else:
         assert settings.last_error == ""
         assert np.abs(bs.positions(plane) - reference.expected(bs.cage_points_world(cage))).max() < TIGHT
+
+
+def test_cage_playback_applies_an_animated_depth_of_the_planes_empties(scene, ext):
+    """A cage method's plane takes its Depth from its Controls' empties: an animated Depth is not in the
+    curve's points, so those frames update in full (as a fresh update of the same frame gives)."""
+    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
+    plane, cage = bs.grid(subdivisions=12), bs.bezier_circle(radius=1.8)
+    collection, empties = bs.empties(SPOTS)
+    assert bs.bind(plane, cage=cage, controls=collection, method="CAUCHY_GREEN") == {"FINISHED"}
+    for point in cage.data.splines[0].bezier_points:
+        point.keyframe_insert("co", frame=1)
+        point.co.x += 0.1
+        point.keyframe_insert("co", frame=9)
+    empties[2].complex_deform.keyframe_insert("depth", frame=4)
+    empties[2].complex_deform.depth = 2.0
+    empties[2].complex_deform.keyframe_insert("depth", frame=6)
+    for frame in range(1, 5):
+        scene.frame_set(frame)
+    assert np.ptp(bs.data_positions(plane)[:, 2]) == 0  # no Depth yet: flat
+    scene.frame_set(5)
+    played = bs.data_positions(plane)
+    assert np.ptp(played[:, 2]) > 1e-3  # the Depth lifts a part
+    assert evaluate.refresh(plane, bpy.context, force=True)
+    np.testing.assert_allclose(played, bs.data_positions(plane), atol=TIGHT)
