@@ -60,7 +60,7 @@ def steps(ext, obj, depsgraph) -> dict:
         "open and close a pass": (lambda: None, True),
         "_update, whole (first plane of a pass)": (whole_update, True),
         "_update, whole (next plane)": (whole_update, False),
-        "_replay, whole: a drag of the empties (first plane of a pass)": (whole_replay, True),
+        "_replay, whole: a drag of the inputs (first plane of a pass)": (whole_replay, True),
         "_replay, whole (next plane)": (whole_replay, False),
         "  guards: Edit Mode, library, shared mesh, vertex count": (lambda: (
             obj.mode, ext.guards.linked_problem(obj), evaluate._shared_mesh_problem(obj), len(mesh.vertices)), False),
