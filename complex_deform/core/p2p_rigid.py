@@ -42,6 +42,7 @@ turns Fixed controls keeps the pins' positions and holds back the turn
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable, NamedTuple
 
@@ -308,14 +309,73 @@ def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothnes
         rhs -= A @ Xt
         Q, R = np.linalg.qr(A @ Z)
         T = Z @ np.linalg.inv(R)
-    else:
+        H, Zt = Q[:n].conj().T @ W, Q.conj().T @ rhs
+    elif R0.shape[0] < n:  # (fewer sample rows than cage points, no smoothness: not triangular)
         Q, R = np.linalg.qr(A)
         T = np.linalg.inv(R)
+        H, Zt = Q[:n].conj().T @ W, Q.conj().T @ rhs
+    else:
+        # The first 2n rows of A are triangular already: fold the others in (QR of the whole is 5x dearer).
+        padded = np.zeros((A.shape[0], W.shape[1]), complex)
+        padded[:n] = W
+        R, H, Zt = _qr_of_appended_rows(A[:2 * n], A[2 * n:], padded, rhs)
+        T = _upper_triangular_inverse(R)
     Py = rhs[:n]
     return Operators(
-        H=Q[:n].conj().T @ W, Zt=Q.conj().T @ rhs, T=T, Xt=Xt, F=D @ T[:n], Dx=D @ Xt[:n],
+        H=H, Zt=Zt, T=T, Xt=Xt, F=D @ T[:n], Dx=D @ Xt[:n],
         Rest=rhs[n:], Py=Py, Ht=-(W.conj().T @ Py), area=float(np.sum(root ** 2)),
     )
+
+
+def _operators_bytes(n: int, samples: int, controls: int) -> int:
+    """About the most bytes ``reduced_operators`` holds for a cage of ``n`` points (complex128): its
+    QR's factors and the operators kept (for compression's memory budget)."""
+    rows = samples + DEFAULT_SAMPLES_PER_EDGE * n + 2 * n + 2 * controls
+    return 16 * (rows * n + 2 * n * (2 * n + 3 * samples + 4 * controls))
+
+
+def _qr_of_appended_rows(top: np.ndarray, rows: np.ndarray, *right: np.ndarray):
+    """``R`` of the QR factorization ``[top; rows] = Q R`` for an upper-triangular ``top`` (``N x N``)
+    and dense ``rows`` (``k x N``), and ``(Q^H M)[:N]`` for each ``M`` in ``right``.
+
+    Column ``j`` has non-zeros below the diagonal in the ``k`` rows only, so its Householder
+    reflection acts on row ``j`` and those rows: ``O(k N^2)`` work instead of ``O(N^3)``.
+    """
+    N = top.shape[0]
+    R, tail = top.astype(complex), rows.astype(complex)
+    right = [M.astype(complex) for M in right]
+    for j in range(N):
+        v = tail[:, j].copy()
+        tail_norm = np.vdot(v, v).real
+        if tail_norm == 0.0:
+            continue  # nothing below the diagonal
+        head = R[j, j]
+        norm = np.sqrt(abs(head) ** 2 + tail_norm)
+        alpha = -(head / abs(head) if head != 0 else 1.0) * norm  # R[j, j] becomes alpha
+        v0 = head - alpha
+        beta = 2.0 / (abs(v0) ** 2 + tail_norm)  # H = I - beta w w^H, w = (v0, v)
+        s = np.conj(v0) * R[j, j:] + v.conj() @ tail[:, j:]
+        R[j, j:] -= beta * v0 * s
+        tail[:, j:] -= beta * np.outer(v, s)
+        tail[:, j] = 0.0
+        for M in right:
+            s = np.conj(v0) * M[j] + v.conj() @ M[N:]
+            M[j] -= beta * v0 * s
+            M[N:] -= beta * np.outer(v, s)
+    return (R, *(M[:N] for M in right))
+
+
+def _upper_triangular_inverse(R: np.ndarray) -> np.ndarray:
+    """``R^-1`` for an upper-triangular ``R``, by halves (matrix products: about a third of ``inv``'s work)."""
+    n = R.shape[0]
+    if n <= 64:
+        return np.linalg.inv(R)
+    h = n // 2
+    top, bottom = _upper_triangular_inverse(R[:h, :h]), _upper_triangular_inverse(R[h:, h:])
+    inverse = np.zeros_like(R)
+    inverse[:h, :h], inverse[h:, h:] = top, bottom
+    inverse[:h, h:] = -(top @ R[:h, h:]) @ bottom
+    return inverse
 
 
 class RigidP2P:
@@ -328,7 +388,8 @@ class RigidP2P:
     def __init__(self, cage, controls, z, *, rigidity=DEFAULT_RIGIDITY, smoothness=DEFAULT_SMOOTHNESS,
                  samples=DEFAULT_SAMPLES, samples_per_edge=DEFAULT_SAMPLES_PER_EDGE, exact=False,
                  derivative_targets=None, derivative_weight=1.0, tolerance=DEFAULT_TOLERANCE,
-                 max_iterations=DEFAULT_MAX_ITERATIONS, dtype=np.complex64, allow_outside=False):
+                 max_iterations=DEFAULT_MAX_ITERATIONS, dtype=np.complex64, allow_outside=False,
+                 compress_bytes=None):
         self.rigidity = positive_number(rigidity, "rigidity")
         smoothness = positive_number(smoothness, "smoothness", allow_zero=True)
         derivative_weight = positive_number(derivative_weight, "derivative_weight")
@@ -348,8 +409,16 @@ class RigidP2P:
         self._compressed = None  # C in fewer bytes for the positions (compress_positions)
         self._row_sums = None  # C 1 where it is not 1 (points outside the cage)
         if controls.size:
-            self.ops = reduced_operators(cage, controls, self.index, self.samples, self.areas, self.rigidity,
+            def factor():
+                return reduced_operators(cage, controls, self.index, self.samples, self.areas, self.rigidity,
                                          smoothness, samples_per_edge, derivative_weight, bool(exact))
+            if compress_bytes is None:
+                self.ops = factor()
+            else:  # (independent work: the factorization on the second core while the positions compress)
+                with ThreadPoolExecutor(1) as pool:
+                    factored = pool.submit(factor)
+                    self.compress_positions(max_bytes=compress_bytes)
+                    self.ops = factored.result()
         self._reset_state()
 
     @property
@@ -709,10 +778,13 @@ def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outs
     """The ``bind`` builder for ``"p2p_rigid"``."""
     no_params("p2p_rigid", params, PARAMS)
     check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
-    engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, **params)
-    if compress and controls.size:  # (no controls: the identity, no products at all)
-        spare = memory_limit - engine.nbytes - compression.work_bytes(z.size, cage.n)
-        engine.compress_positions(max_bytes=spare)
+    spare = None  # (no controls: the identity, no products at all)
+    if compress and controls.size:  # what the dense rows, the factorization and the compression's work leave
+        samples = params.get("samples", DEFAULT_SAMPLES)
+        spare = memory_limit - 2 * z.size * cage.n * complex_dtype.itemsize - \
+            _operators_bytes(cage.n, samples, controls.size) - compression.work_bytes(z.size, cage.n)
+    engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, compress_bytes=spare,
+                      **params)
     q = engine.index.size
     return RigidDeformer(
         "p2p_rigid", np.zeros((z.size, 0), complex_dtype), controls, n_derivatives=q,

@@ -346,3 +346,20 @@ def test_a_fixed_turn_that_would_fold_is_held_back_while_the_pins_keep_following
     whole._held_turn = lambda targets, derivatives: None  # (the back-off of the whole state)
     whole.solve(targets, np.exp([1j * angle]))
     assert whole.status.folded
+
+
+def test_the_global_steps_factorization_solves_its_least_squares_problem():
+    """The QR of a triangular block with rows appended (the bind's shortcut) against NumPy's least
+    squares on the whole stack, and the triangular inverse against the identity."""
+    rng = np.random.default_rng(5)
+    N, k = 90, 7
+    top = np.triu(rng.normal(size=(N, N)) + 1j * rng.normal(size=(N, N))) + 4 * np.eye(N)
+    rows = rng.normal(size=(k, N)) + 1j * rng.normal(size=(k, N))
+    b = rng.normal(size=(N + k, 3)) + 1j * rng.normal(size=(N + k, 3))
+    R, qhb = p2p_rigid._qr_of_appended_rows(top, rows, b)
+    A = np.vstack([top, rows])
+    assert np.allclose(np.tril(R, -1), 0)
+    np.testing.assert_allclose(R.conj().T @ R, A.conj().T @ A, atol=1e-9 * np.abs(A).max() ** 2)
+    inverse = p2p_rigid._upper_triangular_inverse(R)
+    np.testing.assert_allclose(R @ inverse, np.eye(N), atol=1e-10)
+    np.testing.assert_allclose(inverse @ qhb, np.linalg.lstsq(A, b, rcond=None)[0], atol=1e-10)
