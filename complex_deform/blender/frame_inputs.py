@@ -226,17 +226,25 @@ def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.nd
 
 def rotations_fixed(empties) -> tuple[bool, ...]:
     """Which controls have a Fixed rotation about the plane's normal (imposed), not Auto (the map's)."""
-    def read():
-        return tuple(e is not None and e.complex_deform.rotation == "FIXED" for e in empties)
-    return _memo(("fixed", *empties_key(empties)[1:]), None, read)
+    return _empty_settings(empties)[1]
 
 
 def depths(empties) -> np.ndarray | None:
     """The empties' Depth values (0 for a deleted one); None while every one is 0 (no offset at all)."""
+    return _empty_settings(empties)[0]
+
+
+def _empty_settings(empties) -> tuple[np.ndarray | None, tuple[bool, ...]]:
+    """``depths`` and ``rotations_fixed`` in one pass over the empties' settings, once per pass."""
     def read():
-        values = np.array([0.0 if e is None else e.complex_deform.depth for e in empties])
-        return values if values.any() else None
-    return _memo(("depths", *empties_key(empties)[1:]), None, read)
+        values, fixed = [], []
+        for empty in empties:
+            settings = None if empty is None else empty.complex_deform
+            values.append(0.0 if settings is None else settings.depth)
+            fixed.append(settings is not None and settings.rotation == "FIXED")
+        values = np.array(values)
+        return (values if values.any() else None), tuple(fixed)
+    return _memo(("empty settings", *empties_key(empties)[1:]), None, read)
 
 
 def matrix_world(obj, depsgraph, only_evaluated: bool = False) -> np.ndarray | None:
