@@ -186,12 +186,18 @@ def test_playback_of_animated_empties_is_replayed_and_equals_the_core(scene, ext
 def test_playback_applies_an_animated_depth(scene, ext):
     """An animated Depth is not in the empties' transforms: its frames update in full and give what a
     fresh update of the same frame gives."""
-    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
     plane, _collection, empties, _reference = _bound()
     _keyframed(empties)
-    empties[2].complex_deform.keyframe_insert("depth", frame=4)
-    empties[2].complex_deform.depth = 2.0
-    empties[2].complex_deform.keyframe_insert("depth", frame=6)
+    _play_an_animated_depth(scene, ext, plane, empties[2])
+
+
+def _play_an_animated_depth(scene, ext, plane, empty):
+    """Key ``empty``'s Depth from 0 (frame 4) to 2 (frame 6), play frames 1 to 5: the plane is flat until
+    the Depth starts, then lifted as a fresh full update of frame 5 gives it."""
+    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
+    empty.complex_deform.keyframe_insert("depth", frame=4)
+    empty.complex_deform.depth = 2.0
+    empty.complex_deform.keyframe_insert("depth", frame=6)
     for frame in range(1, 5):
         scene.frame_set(frame)
     assert np.ptp(bs.data_positions(plane)[:, 2]) == 0  # no Depth yet: flat
@@ -317,7 +323,6 @@ def test_a_cage_changed_otherwise_than_its_points_updates_in_full(scene, ext, mo
 def test_cage_playback_applies_an_animated_depth_of_the_planes_empties(scene, ext):
     """A cage method's plane takes its Depth from its Controls' empties: an animated Depth is not in the
     curve's points, so those frames update in full (as a fresh update of the same frame gives)."""
-    evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
     plane, cage = bs.grid(subdivisions=12), bs.bezier_circle(radius=1.8)
     collection, empties = bs.empties(SPOTS)
     assert bs.bind(plane, cage=cage, controls=collection, method="CAUCHY_GREEN") == {"FINISHED"}
@@ -325,14 +330,4 @@ def test_cage_playback_applies_an_animated_depth_of_the_planes_empties(scene, ex
         point.keyframe_insert("co", frame=1)
         point.co.x += 0.1
         point.keyframe_insert("co", frame=9)
-    empties[2].complex_deform.keyframe_insert("depth", frame=4)
-    empties[2].complex_deform.depth = 2.0
-    empties[2].complex_deform.keyframe_insert("depth", frame=6)
-    for frame in range(1, 5):
-        scene.frame_set(frame)
-    assert np.ptp(bs.data_positions(plane)[:, 2]) == 0  # no Depth yet: flat
-    scene.frame_set(5)
-    played = bs.data_positions(plane)
-    assert np.ptp(played[:, 2]) > 1e-3  # the Depth lifts a part
-    assert evaluate.refresh(plane, bpy.context, force=True)
-    np.testing.assert_allclose(played, bs.data_positions(plane), atol=TIGHT)
+    _play_an_animated_depth(scene, ext, plane, empties[2])
