@@ -296,30 +296,30 @@ def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothnes
         row += p
     rhs[row:row + q, p:] = mu * np.eye(q)
     Xt = np.zeros((2 * n, p + q), complex)
-    if exact:
-        if p > 2 * n - 2:
-            raise InputError(
-                f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
-                "controls, a finer cage or turn exact pins off"
-            )
-        # x = Xp t + Z y meets E x = t for any y; b loses A Xp t.
-        Qc, Rc = np.linalg.qr(E.conj().T, mode="complete")
-        Xt[:, :p] = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)
-        Z = Qc[:, p:]
-        rhs -= A @ Xt
-        Q, R = np.linalg.qr(A @ Z)
-        T = Z @ np.linalg.inv(R)
-        H, Zt = Q[:n].conj().T @ W, Q.conj().T @ rhs
-    elif R0.shape[0] < n:  # (fewer sample rows than cage points, no smoothness: not triangular)
-        Q, R = np.linalg.qr(A)
-        T = np.linalg.inv(R)
-        H, Zt = Q[:n].conj().T @ W, Q.conj().T @ rhs
-    else:
+    if not exact and R0.shape[0] == n:
         # The first 2n rows of A are triangular already: fold the others in (QR of the whole is 5x dearer).
         padded = np.zeros((A.shape[0], W.shape[1]), complex)
         padded[:n] = W
         R, H, Zt = _qr_of_appended_rows(A[:2 * n], A[2 * n:], padded, rhs)
         T = _upper_triangular_inverse(R)
+    else:
+        if exact:
+            if p > 2 * n - 2:
+                raise InputError(
+                    f"exact pins: {p} controls but the cage has only {n} vertices; use fewer "
+                    "controls, a finer cage or turn exact pins off"
+                )
+            # x = Xp t + Z y meets E x = t for any y; b loses A Xp t.
+            Qc, Rc = np.linalg.qr(E.conj().T, mode="complete")
+            Xt[:, :p] = Qc[:, :p] @ np.linalg.inv(Rc[:p, :p].conj().T)
+            Z = Qc[:, p:]
+            rhs -= A @ Xt
+            Q, R = np.linalg.qr(A @ Z)
+            T = Z @ np.linalg.inv(R)
+        else:  # (fewer sample rows than cage points and no smoothness: R0 is not square)
+            Q, R = np.linalg.qr(A)
+            T = np.linalg.inv(R)
+        H, Zt = Q[:n].conj().T @ W, Q.conj().T @ rhs
     Py = rhs[:n]
     return Operators(
         H=H, Zt=Zt, T=T, Xt=Xt, F=D @ T[:n], Dx=D @ Xt[:n],
@@ -327,10 +327,10 @@ def reduced_operators(cage, controls, index, samples, areas, rigidity, smoothnes
     )
 
 
-def _operators_bytes(n: int, samples: int, controls: int) -> int:
+def _operators_bytes(n: int, samples: int, samples_per_edge: int, controls: int) -> int:
     """About the most bytes ``reduced_operators`` holds for a cage of ``n`` points (complex128): its
     QR's factors and the operators kept (for compression's memory budget)."""
-    rows = samples + DEFAULT_SAMPLES_PER_EDGE * n + 2 * n + 2 * controls
+    rows = samples + samples_per_edge * n + 2 * n + 2 * controls
     return 16 * (rows * n + 2 * n * (2 * n + 3 * samples + 4 * controls))
 
 
@@ -780,9 +780,10 @@ def bind_p2p_rigid(*, cage, z, controls, complex_dtype, memory_limit, allow_outs
     check_memory(z.size, 2 * cage.n, complex_dtype.itemsize, memory_limit, "P2P Rigid")
     spare = None  # (no controls: the identity, no products at all)
     if compress and controls.size:  # what the dense rows, the factorization and the compression's work leave
-        samples = params.get("samples", DEFAULT_SAMPLES)
-        spare = memory_limit - 2 * z.size * cage.n * complex_dtype.itemsize - \
-            _operators_bytes(cage.n, samples, controls.size) - compression.work_bytes(z.size, cage.n)
+        factors = _operators_bytes(cage.n, params.get("samples", DEFAULT_SAMPLES),
+                                   params.get("samples_per_edge", DEFAULT_SAMPLES_PER_EDGE), controls.size)
+        spare = memory_limit - 2 * z.size * cage.n * complex_dtype.itemsize - factors - \
+            compression.work_bytes(z.size, cage.n)
     engine = RigidP2P(cage, controls, z, dtype=complex_dtype, allow_outside=allow_outside, compress_bytes=spare,
                       **params)
     q = engine.index.size
