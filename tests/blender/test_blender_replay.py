@@ -164,22 +164,27 @@ def _keyframed(empties, first=1, last=9):
         empty.keyframe_insert("location", frame=last)
 
 
-def _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, frames) -> list:
-    """Play frames 1 and 2 (full updates that leave a plan), then ``frames``, each equal to the core;
-    returns the full updates of those."""
+def _core_on(reference, empties):
+    """The core's positions for the empties where they are now, when called."""
+    return lambda: reference.expected(_world(empties))
+
+
+def _played_after_two_frames(scene, ext, monkeypatch, plane, expected, frames) -> list:
+    """Play frames 1 and 2 (full updates that leave a plan), then ``frames``, each equal to what
+    ``expected()`` (the core on the scene's inputs) gives; returns the full updates of those."""
     scene.frame_set(1)
     scene.frame_set(2)
     full = _full_updates(ext, monkeypatch)
     for frame in frames:
         scene.frame_set(frame)
-        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT, frame
+        assert np.abs(bs.positions(plane) - expected()).max() < TIGHT, frame
     return full
 
 
 def test_playback_of_animated_empties_is_replayed_and_equals_the_core(scene, ext, monkeypatch):
     plane, _collection, empties, reference = _bound()
     _keyframed(empties)
-    assert not _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 9))
+    assert not _played_after_two_frames(scene, ext, monkeypatch, plane, _core_on(reference, empties), range(3, 9))
     assert plane.complex_deform.last_error == ""
 
 
@@ -214,7 +219,7 @@ def test_playback_of_an_animated_plane_is_a_full_update(scene, ext, monkeypatch)
     plane.keyframe_insert("location", frame=1)
     plane.location.x += 0.3
     plane.keyframe_insert("location", frame=9)
-    assert len(_played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 6))) == 3
+    assert len(_played_after_two_frames(scene, ext, monkeypatch, plane, _core_on(reference, empties), range(3, 6))) == 3
 
 
 def test_an_animated_camera_and_a_moving_mesh_elsewhere_do_not_stop_the_replays(scene, ext, monkeypatch):
@@ -230,7 +235,7 @@ def test_an_animated_camera_and_a_moving_mesh_elsewhere_do_not_stop_the_replays(
         obj.keyframe_insert("location", frame=1)
         obj.location.y += 1.0
         obj.keyframe_insert("location", frame=9)
-    assert not _played_after_two_frames(scene, ext, monkeypatch, plane, empties, reference, range(3, 7))
+    assert not _played_after_two_frames(scene, ext, monkeypatch, plane, _core_on(reference, empties), range(3, 7))
 
 
 # --- a cage method: a drag of the cage's points replays too ---------------------------------
@@ -283,13 +288,8 @@ def test_playback_of_animated_cage_points_is_replayed_and_equals_the_core(scene,
         point.keyframe_insert("co", frame=1)
         point.co.x += 0.05 * (index % 3)
         point.keyframe_insert("co", frame=9)
-    scene.frame_set(1)
-    scene.frame_set(2)
-    full = _full_updates(ext, monkeypatch)
-    for frame in range(3, 9):
-        scene.frame_set(frame)
-        assert np.abs(bs.positions(plane) - reference.expected(bs.cage_points_world(cage))).max() < TIGHT, frame
-    assert not full
+    assert not _played_after_two_frames(scene, ext, monkeypatch, plane,
+                                        lambda: reference.expected(bs.cage_points_world(cage)), range(3, 9))
 
 
 CAGE_CHANGES = {
