@@ -540,6 +540,7 @@ class Plan:
     inputs_key: tuple | None  # a control plan's frame_inputs.control_inputs_key (with the Fixed flags)
     cage_to_frame: np.ndarray | None = None  # a cage plan's map from the cage object's space to the frame
     cage_layout: tuple | None = None  # a cage plan's Bézier layout where the targets are its controls
+    reads: tuple = ()  # what its replay's inputs depend on besides the scene (the planes with equal ones share them)
 
 
 def _plan(settings, item: runtime.Entry, state: FrameState, depsgraph) -> Plan | None:
@@ -552,13 +553,14 @@ def _plan(settings, item: runtime.Entry, state: FrameState, depsgraph) -> Plan |
     if state.empties is not None:
         if settings.controls is None:
             return None
-        return Plan(*common, frame_inputs.control_inputs_key(state.empties.key[1], state.frame_inverse,
-                                                             state.fixed, data.axes))
+        inputs_key = frame_inputs.control_inputs_key(state.empties.key[1], state.frame_inverse, state.fixed, data.axes)
+        return Plan(*common, inputs_key, reads=inputs_key)
     cage = settings.cage
     if cage is None or not scene_io.points_are_exact(cage, depsgraph):
         return None
-    return Plan(*common, None, state.frame_inverse @ frame_inputs.matrix_world(cage, depsgraph),
-                _bezier_layout(state.key))
+    cage_to_frame, layout = state.frame_inverse @ frame_inputs.matrix_world(cage, depsgraph), _bezier_layout(state.key)
+    count = data.cage.size if layout is None else 3 * layout[1]
+    return Plan(*common, None, cage_to_frame, layout, ("cage targets", cage_to_frame.tobytes(), layout, count))
 
 
 def _inputs_ids(settings) -> tuple:
@@ -583,12 +585,9 @@ def _replay(obj, depsgraph, cage_changed: bool = False) -> bool | None:
         return None
     if _inputs_ids(settings) != plan.inputs_ids:
         return None  # Controls or Cage set to something else (a script may do it without telling the depsgraph)
-    if plan.inputs_key is None:
-        read = _cage_inputs(settings, item, plan, depsgraph)
-    elif cage_changed:
+    if cage_changed and plan.inputs_key is not None:
         return None  # a control plan's cage changed: the full update checks it
-    else:
-        read = _control_inputs(settings, item, plan, depsgraph)
+    read = _replay_inputs(settings, item, plan, depsgraph)
     if read is None or not scene_io.shows(obj.data, item.written):
         return None  # (changed outside: a script need not tell the depsgraph; the full update says so)
     targets, derivatives, inputs = read
@@ -597,6 +596,16 @@ def _replay(obj, depsgraph, cage_changed: bool = False) -> bool | None:
     if signature == item.signature:
         return False
     return _write_frame(obj, item, plan.key, targets, derivatives, plan.to_local, signature, plan=plan, inputs=inputs)
+
+
+def _replay_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
+    """A replay's targets, derivative targets and input vector, or None (the full update says why);
+    once per pass for the planes whose plans read the same inputs (the parts of a layered character)."""
+    read = _cage_inputs if plan.inputs_key is None else _control_inputs
+    if not item.empties_seen and item.rest.controls.size:
+        return read(settings, item, plan, depsgraph)  # (its empties are found by their pointers, per plane)
+    return frame_inputs.once_per_pass(("replay inputs", plan.inputs_ids, plan.reads, item.empties_seen), depsgraph,
+                                      lambda: read(settings, item, plan, depsgraph))
 
 
 def _control_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
@@ -619,10 +628,8 @@ def _cage_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
     cage = settings.cage
     if frame_inputs.cage_problem(cage) or _control_depths(settings, item) is not None:
         return None  # (a Depth on the plane's empties, animated or driven: not in the curve's points)
-    layout = plan.cage_layout
-    count = item.rest.cage.size if layout is None else 3 * layout[1]
-    targets = frame_inputs.cage_targets(cage, depsgraph, plan.cage_to_frame, layout, count)
-    return None if targets is None else (targets, None, None)
+    targets = frame_inputs.cage_targets(cage, depsgraph, plan.cage_to_frame, plan.cage_layout, plan.reads[3])
+    return None if targets is None else (targets, None, targets)
 
 
 def _write_frame(obj, item, key, targets, derivatives, to_local, signature, depths=None, source=None,

@@ -42,7 +42,9 @@ def shared_reads(depsgraph):
         _pass = outer
 
 
-def _memo(key: tuple, depsgraph, read):
+def once_per_pass(key: tuple, depsgraph, read):
+    """``read()``, kept under ``key`` for the rest of the pass (``depsgraph`` None: whichever depsgraph
+    the pass is of); outside a pass, read afresh."""
     cache = _pass
     if cache is None or (depsgraph is not None and cache["depsgraph"] != depsgraph.as_pointer()):
         return read()
@@ -58,7 +60,7 @@ def method_spec(settings):
     """The settings' method spec without reading Method: the enum's value is the stored method number,
     while reading the enum runs the Method list's function (50 us, most of a frame's settings reads)."""
     spec = methods.by_number(settings.get("method"))
-    if spec is not None and (spec.requires is None or _memo(("available", spec.key), None, lambda: spec.available)):
+    if spec is not None and (spec.requires is None or once_per_pass(("available", spec.key), None, lambda: spec.available)):
         return spec
     return methods.by_blender_id(settings.method)  # unset, or not offered here: the enum says what it shows
 
@@ -66,24 +68,25 @@ def method_spec(settings):
 def cage_problem(cage) -> str | None:
     if cage is None:
         return scene_io.cage_problem(cage)
-    return _memo(("problem", cage.session_uid), None, lambda: scene_io.cage_problem(cage))
+    return once_per_pass(("problem", cage.session_uid), None, lambda: scene_io.cage_problem(cage))
 
 
 def cage_world(cage, depsgraph) -> np.ndarray:
     """``scene_io.cage_world``, once per pass (do not modify the array)."""
-    return _memo(("cage", cage.session_uid), depsgraph, lambda: scene_io.cage_world(cage, depsgraph))
+    return once_per_pass(("cage", cage.session_uid), depsgraph, lambda: scene_io.cage_world(cage, depsgraph))
 
 
 def cage_controls(cage, depsgraph):
     """``scene_io.cage_controls_world``, once per pass (do not modify the array)."""
-    return _memo(("controls of", cage.session_uid), depsgraph, lambda: scene_io.cage_controls_world(cage, depsgraph))
+    return once_per_pass(("controls of", cage.session_uid), depsgraph, lambda: scene_io.cage_controls_world(cage, depsgraph))
 
 
 def cage_targets(cage, depsgraph, to_frame: np.ndarray, layout: tuple | None, count: int) -> np.ndarray | None:
     """A cage's evaluated points in a binding frame (``to_frame``: from the cage object's space), read
-    from its spline; for a Bézier ``layout`` (a linear method's) its controls and handles instead.  None
-    where the points must come from the evaluation (``scene_io.points_are_exact``), or they are no
-    longer ``count`` points or that layout: the full update says why.  Once per pass."""
+    from its spline; for a Bézier ``layout`` (a linear method's) its controls and handles instead: the
+    cage deformer's input vector (checked as ``Deformer.input_vector`` checks it).  None where the
+    points must come from the evaluation (``scene_io.points_are_exact``), they are no longer ``count``
+    points or that layout, or one is out of range: the full update says why.  Once per pass."""
     def read():
         evaluated = cage.evaluated_get(depsgraph)
         if not evaluated.is_evaluated or not scene_io.points_are_exact(cage, depsgraph):
@@ -95,14 +98,15 @@ def cage_targets(cage, depsgraph, to_frame: np.ndarray, layout: tuple | None, co
             return None
         if points.shape[0] != count:
             return None
-        return scene_io.to_plane(scene_io.transform(to_frame, points))
-    return _memo(("cage targets", cage.session_uid, to_frame.tobytes(), layout, count), depsgraph, read)
+        targets = scene_io.to_plane(scene_io.transform(to_frame, points))
+        return targets if (np.abs(targets) <= TARGET_LIMIT).all() else None  # (False for NaN too)
+    return once_per_pass(("cage targets", cage.session_uid, to_frame.tobytes(), layout, count), depsgraph, read)
 
 
 def control_empties(collection) -> list:
     if collection is None:
         return []
-    return _memo(("controls", collection.session_uid), None, lambda: scene_io.control_empties(collection))
+    return once_per_pass(("controls", collection.session_uid), None, lambda: scene_io.control_empties(collection))
 
 
 def driver_ids(cage, controls) -> frozenset:
@@ -114,7 +118,7 @@ def driver_ids(cage, controls) -> frozenset:
             ids += [controls.session_uid, *(o.session_uid for o in controls.all_objects)]
         return frozenset(ids)
     key = ("driver ids", None if cage is None else cage.session_uid, None if controls is None else controls.session_uid)
-    return _memo(key, None, read)
+    return once_per_pass(key, None, read)
 
 
 class Empties(tuple):
@@ -129,7 +133,7 @@ class Empties(tuple):
 def bound_empties(settings, control_names: list[str], by_name) -> Empties:
     """``rest.bound_empties`` of one object's settings, once per pass (its targets and its depths use it)."""
     key = ("bound", settings.id_data.session_uid)
-    return _memo(key, None, lambda: Empties(rest.bound_empties(settings, control_names, by_name)))
+    return once_per_pass(key, None, lambda: Empties(rest.bound_empties(settings, control_names, by_name)))
 
 
 def membership_problem(empties: Empties, names: list[str], collection) -> str:
@@ -146,7 +150,7 @@ def membership_problem(empties: Empties, names: list[str], collection) -> str:
             f"{', '.join(added)} added to Controls" if added else "") if part)
         return f"the control empties changed since bind ({change}): Rebind"
     key = ("membership", empties.key, tuple(names), None if collection is None else collection.session_uid)
-    return _memo(key, None, read)
+    return once_per_pass(key, None, read)
 
 
 def member_ids(collection) -> tuple:
@@ -164,7 +168,7 @@ def planned_empties(collection, members: tuple, names: tuple, ids: tuple, object
         if any(e is None or e.session_uid != uid for e, uid in zip(empties, ids)):
             return None
         return Empties(empties)
-    return _memo(("planned", collection.session_uid, members, names, ids), None, read)
+    return once_per_pass(("planned", collection.session_uid, members, names, ids), None, read)
 
 
 def empties_key(empties) -> tuple:
@@ -221,7 +225,7 @@ def control_inputs(key: tuple, empties: Empties, depsgraph, frame_inverse: np.nd
         inputs = np.array(values, np.complex128)
         return inputs[:len(targets)], inputs[len(targets):] if turns else None, inputs
 
-    return _memo(key if checked else (*key, "unchecked"), depsgraph, read)
+    return once_per_pass(key if checked else (*key, "unchecked"), depsgraph, read)
 
 
 def rotations_fixed(empties) -> tuple[bool, ...]:
@@ -244,7 +248,7 @@ def _empty_settings(empties) -> tuple[np.ndarray | None, tuple[bool, ...]]:
             fixed.append(settings is not None and settings.rotation == "FIXED")
         values = np.array(values)
         return (values if values.any() else None), tuple(fixed)
-    return _memo(("empty settings", *empties_key(empties)[1:]), None, read)
+    return once_per_pass(("empty settings", *empties_key(empties)[1:]), None, read)
 
 
 def matrix_world(obj, depsgraph, only_evaluated: bool = False) -> np.ndarray | None:
@@ -253,7 +257,7 @@ def matrix_world(obj, depsgraph, only_evaluated: bool = False) -> np.ndarray | N
     def read():
         evaluated = obj.evaluated_get(depsgraph)
         return scene_io.as_array(evaluated.matrix_world), evaluated.is_evaluated
-    matrix, evaluated = _memo(("matrix", obj.session_uid), depsgraph, read)
+    matrix, evaluated = once_per_pass(("matrix", obj.session_uid), depsgraph, read)
     return None if only_evaluated and not evaluated else matrix
 
 
@@ -261,7 +265,7 @@ def in_frame(label: tuple, depsgraph, frame_inverse: np.ndarray, points: np.ndar
     """World ``points`` (read as ``label`` says) in a binding frame, as plane coordinates, once per pass
     for planes that share the frame (those bound to one cage).  Do not modify the array."""
     key = ("in frame", label, frame_inverse.tobytes())
-    return _memo(key, depsgraph, lambda: scene_io.to_plane(scene_io.transform(frame_inverse, points)))
+    return once_per_pass(key, depsgraph, lambda: scene_io.to_plane(scene_io.transform(frame_inverse, points)))
 
 
 # --- transforms per pose ----------------------------------------------------

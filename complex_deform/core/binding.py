@@ -136,7 +136,7 @@ class Deformer:
             if self.compressed is not None:
                 result = self.compressed.matvec(values)
             else:
-                result = (self.matrix @ values.astype(self.matrix.dtype)).astype(np.complex128)
+                result = np.dot(self.matrix, values.astype(self.matrix.dtype)).astype(np.complex128)
         elif self.compressed is not None:
             moved = self.compressed.matvec(np.stack([values.real, values.imag], axis=1).astype(self.matrix.dtype))
             result = moved[:, 0] + 1j * moved[:, 1]
@@ -181,8 +181,8 @@ def real_product(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
     dtype = matrix.dtype
     result = np.empty(matrix.shape[0], np.result_type(dtype, np.complex64))
     parts = result.view(dtype).reshape(-1, 2)
-    parts[:, 0] = matrix @ values.real.astype(dtype)
-    parts[:, 1] = matrix @ values.imag.astype(dtype)
+    parts[:, 0] = np.dot(matrix, values.real.astype(dtype))
+    parts[:, 1] = np.dot(matrix, values.imag.astype(dtype))
     return result
 
 

@@ -56,11 +56,11 @@ class MeshImage:
         moved = deformer.product(self.reference)
         base = moved.real[:, None] * a + moved.imag[:, None] * b + np.asarray(constant, np.float64)
         self.base = base.astype(np.float32).ravel()
-        self.weights_t = None
+        self.weights_t, self.is_complex = None, np.iscomplexobj(matrix)
         if not _fits_w(matrix):
             self.matrix, self.linear = matrix, np.stack([a, b]).astype(np.float32)
             return
-        if np.iscomplexobj(matrix):
+        if self.is_complex:
             real, imag = matrix.real.astype(np.float64), matrix.imag.astype(np.float64)
             # Re(M u) = Mr x - Mi y and Im(M u) = Mi x + Mr y, for u = x + i y.
             on_x = real[:, None, :] * a[None, :, None] + imag[:, None, :] * b[None, :, None]
@@ -76,16 +76,17 @@ class MeshImage:
         self.weights_t = np.ascontiguousarray(interleaved.T, dtype=np.float32)
 
     def positions(self, inputs: np.ndarray) -> np.ndarray:
+        # np.dot, not @: NumPy's matmul costs 5-10 us more per call on these shapes.
         change = np.asarray(inputs, np.complex128) - self.reference
         if self.weights_t is not None:
-            out = change.view(np.float64).astype(np.float32) @ self.weights_t  # (x0, y0, x1, y1, ...)
+            out = np.dot(change.view(np.float64).astype(np.float32), self.weights_t)  # (x0, y0, x1, y1, ...)
             out += self.base
             return out.reshape(-1, 3)
         matrix = self.matrix
-        if np.iscomplexobj(matrix):
-            moved = (matrix @ change.astype(matrix.dtype)).view(matrix.real.dtype).reshape(-1, 2)
+        if self.is_complex:
+            moved = np.dot(matrix, change.astype(matrix.dtype)).view(matrix.real.dtype).reshape(-1, 2)
         else:
             moved = real_product(matrix, change).view(matrix.dtype).reshape(-1, 2)
-        out = moved.astype(np.float32, copy=False) @ self.linear
+        out = np.dot(moved.astype(np.float32, copy=False), self.linear)
         out += self.base.reshape(-1, 3)
         return out

@@ -78,6 +78,39 @@ def test_a_fixed_rotation_set_between_drags_is_used_by_the_next_replay(scene, ex
     assert not full and np.abs(bs.positions(plane) - expected).max() < TIGHT
 
 
+def test_planes_sharing_a_cage_and_controls_replay_each_its_own_binding(scene, ext, monkeypatch):
+    """Planes on one cage and one Controls collection share their inputs' reads in a pass; what is
+    each plane's own stays its own: the second is bound after an empty turned and was set Fixed (another
+    rest axis), the third is a cage method, and each frame equals that plane's core."""
+    first, collection, empties, reference = _bound("P2P")
+    cage, turned = reference.cage, np.array([False, False, True])
+    empties[2].complex_deform.rotation = "FIXED"  # for both planes: the first's rest axis is at 0
+    fixed_first = bs.Reference(first, cage, "p2p", cage=cage, controls=empties, derivative_targets=turned)
+    for name in ("frame", "rest_xy", "rest_normal", "controls_xy", "cage_xy"):
+        setattr(fixed_first, name, getattr(reference, name))
+    empties[2].rotation_euler.z = 0.4
+    bpy.context.view_layer.update()
+    second = bs.grid(name="Second", size=1.2, subdivisions=9, location=(0.3, -0.2, 0))
+    fixed = bs.Reference(second, cage, "p2p", cage=cage, controls=empties, derivative_targets=turned)
+    third = bs.grid(name="Third", size=1.0, subdivisions=7, location=(-0.4, 0.3, 0))
+    cage_only = bs.Reference(third, cage, "cauchy_green", cage=cage)
+    assert bs.bind(second, cage=cage, controls=collection, method="P2P") == {"FINISHED"}
+    assert bs.bind(third, cage=cage, method="CAUCHY_GREEN") == {"FINISHED"}
+    _drag(empties, 0)  # full updates that leave the plans
+    full = _full_updates(ext, monkeypatch)
+    for step in range(1, 4):
+        empties[2].rotation_euler.z += 0.1
+        _drag(empties, step)
+        column = empties[2].matrix_world.col[0]
+        axis = np.array([complex(column.x, column.y)])
+        assert np.abs(bs.positions(first) - fixed_first.expected(_world(empties), axis)).max() < TIGHT, step
+        turn = axis / complex(np.cos(0.4), np.sin(0.4))
+        assert np.abs(bs.positions(second) - fixed.expected(_world(empties), turn)).max() < TIGHT, step
+        assert np.abs(bs.positions(third) - cage_only.expected(bs.cage_points_world(cage))).max() < TIGHT, step
+    assert not full
+    assert [o.complex_deform.last_error for o in (first, second, third)] == ["", "", ""]
+
+
 def test_a_drag_with_the_plane_moved_too_is_a_full_update(scene, ext, monkeypatch):
     plane, _collection, empties, reference = _bound()
     _drag(empties, 0)
