@@ -16,6 +16,13 @@ matrix is composed with ``T_lin`` into one real ``(3m, 2k)`` matrix ``W``
 on the change's parts ``(Re, Im)`` of each input: one product straight to
 the positions.  ``W`` has 3x the bytes of ``M``, so a larger matrix keeps
 ``M`` (shared with the deformer, not copied) and applies ``T_lin`` after.
+
+Most planes lie flat in their binding's plane, turned, moved and scaled in
+it: then ``T_lin(w) = (Re(t w), Im(t w), 0)`` for one complex ``t``, which
+scales the inputs instead, and the product adds straight onto the x, y of
+the kept positions (a view of them as complex numbers): ``M``'s bytes and
+no second product, which beats ``W`` once the matrices no longer stay in the
+cache between frames (a layered character's parts).
 """
 
 from __future__ import annotations
@@ -37,6 +44,14 @@ def supports(deformer) -> bool:
         deformer.compressed is None
 
 
+def _turn(a: np.ndarray, b: np.ndarray) -> complex | None:
+    """``t`` where ``Re(w) a + Im(w) b = (Re(t w), Im(t w), 0)`` for every ``w``, to rounding; else None."""
+    tolerance = 1e-12 * max(np.abs(a).max(), np.abs(b).max())
+    if max(abs(a[2]), abs(b[2]), abs(b[0] + a[1]), abs(b[1] - a[0])) <= tolerance:
+        return complex(a[0], a[1])
+    return None
+
+
 def _fits_w(matrix: np.ndarray) -> bool:
     m, k = matrix.shape
     return 3 * m * 2 * k * 4 <= MAX_BYTES
@@ -45,7 +60,8 @@ def _fits_w(matrix: np.ndarray) -> bool:
 class MeshImage:
     """``positions(u) = T(deformer.product(u))`` as ``(m, 3)`` float32 for checked inputs ``u``
     (``deformer.input_vector``); ``linear`` is ``(2, 3)`` (the rows ``a``, ``b``), ``constant``
-    ``(m, 3)`` or ``(3,)``; ``reference`` is the inputs ``u0`` the product is taken from."""
+    ``(m, 3)`` or ``(3,)``; ``reference`` is the inputs ``u0`` the product is taken from.  ``turn``:
+    ``t`` where the plane lies flat (see above), else None."""
 
     def __init__(self, deformer: Deformer, linear: np.ndarray, constant: np.ndarray, reference: np.ndarray):
         if not supports(deformer):
@@ -56,8 +72,8 @@ class MeshImage:
         moved = deformer.product(self.reference)
         base = moved.real[:, None] * a + moved.imag[:, None] * b + np.asarray(constant, np.float64)
         self.base = base.astype(np.float32).ravel()
-        self.weights_t, self.is_complex = None, np.iscomplexobj(matrix)
-        if not _fits_w(matrix):
+        self.weights_t, self.is_complex, self.turn = None, np.iscomplexobj(matrix), _turn(a, b)
+        if self.turn is not None or not _fits_w(matrix):
             self.matrix, self.linear = matrix, np.stack([a, b]).astype(np.float32)
             return
         if self.is_complex:
@@ -83,10 +99,16 @@ class MeshImage:
             out += self.base
             return out.reshape(-1, 3)
         matrix = self.matrix
+        if self.turn is not None:
+            change *= self.turn
         if self.is_complex:
-            moved = np.dot(matrix, change.astype(matrix.dtype)).view(matrix.real.dtype).reshape(-1, 2)
+            moved = np.dot(matrix, change.astype(matrix.dtype))
         else:
-            moved = real_product(matrix, change).view(matrix.dtype).reshape(-1, 2)
-        out = np.dot(moved.astype(np.float32, copy=False), self.linear)
+            moved = real_product(matrix, change)
+        if self.turn is not None:
+            out = self.base.reshape(-1, 3).copy()
+            np.ndarray(out.shape[:1], np.complex64, buffer=out, strides=out.strides[:1])[:] += moved  # x + i y
+            return out
+        out = np.dot(moved.view(matrix.real.dtype).reshape(-1, 2).astype(np.float32, copy=False), self.linear)
         out += self.base.reshape(-1, 3)
         return out

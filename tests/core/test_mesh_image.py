@@ -61,6 +61,34 @@ def test_positions_equal_the_product_carried_through_the_affine_map(case, far, c
         assert np.abs(got - expected).max() < 2e-5 * scale + rounding, case
 
 
+@pytest.mark.parametrize("case", CASES, ids=list(CASES))
+def test_a_flat_plane_adds_the_product_onto_its_positions_as_complex_numbers(case):
+    """A plane turned, scaled and moved in its binding's plane (the map's rows as a rotation gives
+    them, rounding included): the inputs are turned instead, and no W is built however small."""
+    cage, controls, params = CASES[case]
+    deformer = bind(case.split()[0], cage, POINTS, controls, **params)
+    angle, scale = 0.7, 2.5
+    linear = scale * np.array([[np.cos(angle), np.sin(angle), 0.0], [-np.sin(angle), np.cos(angle), 0.0]])
+    linear[1, 0] += 1e-16  # (a product of matrices: -sin is not exactly the other entry)
+    constant = RNG.normal(size=(POINTS.size, 3))
+    derivatives = np.ones(deformer.n_derivatives, complex) if deformer.n_derivatives else None
+    image = MeshImage(deformer, linear, constant, deformer.input_vector(deformer.rest_targets, derivatives))
+    assert image.turn is not None and image.weights_t is None
+    size = np.ptp(POINTS.real)
+    for _ in range(3):
+        targets = deformer.rest_targets + 0.1 * size * (RNG.normal(size=deformer.n_targets) + 1j * RNG.normal(
+            size=deformer.n_targets))
+        moved = deformer.deform(targets, derivatives).astype(np.complex128)
+        expected = moved.real[:, None] * linear[0] + moved.imag[:, None] * linear[1] + constant
+        got = image.positions(deformer.input_vector(targets, derivatives))
+        assert got.dtype == np.float32 and got.shape == (POINTS.size, 3)
+        assert np.abs(got - expected).max() < 2e-5 * scale * size, case
+    tilted = linear.copy()
+    tilted[0, 2] = 1e-3  # out of the plane: the general form
+    assert MeshImage(deformer, tilted, constant, deformer.rest_targets if derivatives is None else
+                     deformer.input_vector(deformer.rest_targets, derivatives)).turn is None
+
+
 def test_deformers_that_are_not_one_uncompressed_product_are_not_supported():
     assert not mesh_image.supports(bind("p2p_rigid", CAGE, POINTS, CONTROLS))
     assert not mesh_image.supports(bind("mls_rigid", None, POINTS, CONTROLS))
