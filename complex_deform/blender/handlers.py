@@ -8,7 +8,8 @@ per-object problems end up in the object's status.
 import bpy
 from bpy.app.handlers import persistent
 
-from . import blas_threads, evaluate, frame_inputs, runtime
+from ..core import blas_threads
+from . import evaluate, frame_inputs, runtime
 from .messages import internal_error
 
 _busy = False  # our own writes can trigger evaluation; never re-enter

@@ -48,8 +48,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from . import blas_threads, methods
 from . import compressed as compression
-from . import methods
 from ._shared import check_memory, map_chunks, no_params, positive_number
 from .binding import EXACT_PINS, SMOOTHNESS, CallableDeformer
 from .cauchy_green_coordinates import TWO_PI_I, coordinates_chunk, derivative_chunk, edge_logs, vertex_limits
@@ -415,7 +415,7 @@ class RigidP2P:
             if compress_bytes is None:
                 self.ops = factor()
             else:  # (independent work: the factorization on the second core while the positions compress)
-                with ThreadPoolExecutor(1) as pool:
+                with blas_threads.single_threaded(), ThreadPoolExecutor(1) as pool:
                     factored = pool.submit(factor)
                     self.compress_positions(max_bytes=compress_bytes)
                     self.ops = factored.result()

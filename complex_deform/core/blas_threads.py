@@ -1,4 +1,4 @@
-"""Run a frame's matrix products on one thread.
+"""Run a frame's matrix products on one thread, and a bind's two threads of work on one BLAS thread each.
 
 A frame multiplies a matrix of a few hundred kilobytes to a few tens of
 megabytes by one vector: memory-bound work that a second BLAS thread speeds
@@ -7,7 +7,10 @@ whenever the cores are busy (Blender's own threads, a render, other
 programs): measured at 10-40 ms per product instead of 0.01 ms on a loaded
 machine.  So the handler limits NumPy's OpenBLAS (the BLAS of NumPy's wheels,
 which Blender bundles) to one thread while it runs and restores the previous
-count after.  Where no OpenBLAS is found this does nothing.
+count after.  A bind that runs two pieces of work on two threads of its own
+(P2P Rigid's) does the same: each of them with BLAS threads of its own would
+put four threads on two cores (measured: 0.65-0.70 s instead of 0.44 s).
+Where no OpenBLAS is found this does nothing.
 """
 
 from __future__ import annotations
