@@ -287,14 +287,14 @@ def _bound_empties(settings, item: runtime.Entry) -> frame_inputs.Empties:
     """The control empties as bound (matched by pointer: renames change nothing), or a Fault that says
     which were removed from Controls or added to it since.
 
-    The empties of the plane's last frame are looked up by name and session id first (once per pass
-    for the planes that share them): reading the bound pointers costs more, per plane.
+    The empties of the plane's last frame are looked up by session id among Controls' objects first
+    (once per pass for the planes that share them): reading the bound pointers costs more, per plane.
     """
     import bpy
 
     controls = settings.controls
     if item.empties_seen and controls is not None:
-        empties = frame_inputs.planned_empties(controls, *item.empties_seen, bpy.data.objects)
+        empties = frame_inputs.planned_empties(controls, *item.empties_seen)
         if empties is not None:
             return empties
     names = item.rest.control_names
@@ -303,8 +303,7 @@ def _bound_empties(settings, item: runtime.Entry) -> frame_inputs.Empties:
     if problem:
         raise Fault(problem)
     if controls is not None:  # (none with no empties bound: the method's bind says what to do)
-        item.empties_seen = (frame_inputs.member_ids(controls), tuple(e.name for e in empties),
-                             tuple(e.session_uid for e in empties))
+        item.empties_seen = (frame_inputs.member_ids(controls), tuple(e.session_uid for e in empties))
     return empties
 
 
@@ -448,15 +447,19 @@ def _mesh_local(item, to_local: np.ndarray, moved: np.ndarray) -> np.ndarray:
 
     Only x and y move; the normal offset's share of the transform is fixed
     until the plane or the cage object moves, so it is cached, and the frame
-    costs one (m, 2) x (2, 3) float32 product on a view of the points.
+    adds the points, turned, onto its x, y (a plane flat in its binding's
+    plane, ``core.mesh_image.turn_of``), or costs one (m, 2) x (2, 3) float32
+    product on a view of the points.
     """
     key = to_local.tobytes()
     if not item.to_local or item.to_local[0] != key:
         linear, fixed = _plane_to_mesh(item.rest, to_local)
-        item.to_local = (key, linear.astype(np.float32), fixed.astype(np.float32))
-    _, xy_part, fixed = item.to_local
+        item.to_local = (key, linear.astype(np.float32), fixed.astype(np.float32), mesh_image.turn_of(linear))
+    _, xy_part, fixed, turn = item.to_local
+    if turn is not None:
+        return mesh_image.add_in_plane(fixed.copy(), moved if turn == 1 else moved * turn)
     xy = np.ascontiguousarray(moved, dtype=np.complex64).view(np.float32).reshape(-1, 2)
-    return xy @ xy_part + fixed
+    return np.dot(xy, xy_part) + fixed
 
 
 def _shared_mesh_problem(obj) -> str | None:
@@ -568,11 +571,11 @@ def _inputs_ids(settings) -> tuple:
     return None if controls is None else controls.session_uid, None if cage is None else cage.session_uid
 
 
-def _planned_empties(settings, item: runtime.Entry, objects):
-    """The plan's empties, or None when one was renamed, deleted or Controls' members changed."""
+def _planned_empties(settings, item: runtime.Entry):
+    """The plan's empties, or None when one was deleted or Controls' members changed."""
     if settings.controls is None or not item.empties_seen:
         return None
-    return frame_inputs.planned_empties(settings.controls, *item.empties_seen, objects)
+    return frame_inputs.planned_empties(settings.controls, *item.empties_seen)
 
 
 def _replay(obj, depsgraph, cage_changed: bool = False) -> bool | None:
@@ -610,9 +613,7 @@ def _replay_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
 
 def _control_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
     """A control plan's targets, derivative targets and input vector, or None (the full update says why)."""
-    import bpy
-
-    empties = _planned_empties(settings, item, bpy.data.objects)
+    empties = _planned_empties(settings, item)
     if empties is None:
         return None
     fixed = frame_inputs.fixed_flags(plan.inputs_key)

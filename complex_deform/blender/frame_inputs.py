@@ -158,17 +158,18 @@ def member_ids(collection) -> tuple:
     return tuple(o.session_uid for o in collection.all_objects)
 
 
-def planned_empties(collection, members: tuple, names: tuple, ids: tuple, objects) -> Empties | None:
-    """The empties named ``names`` if they still have the session ``ids`` and ``collection`` still holds
-    exactly ``members``, else None (read them by their pointers); once per pass for the planes that share them."""
+def planned_empties(collection, members: tuple, ids: tuple) -> Empties | None:
+    """The empties with the session ``ids`` if ``collection`` still holds exactly ``members`` (session ids,
+    in order), else None (read them by their pointers); once per pass for the planes that share them.
+    (Found among the collection's own objects: a name lookup in ``bpy.data`` costs more.)"""
     def read():
-        if member_ids(collection) != members:
+        found = list(collection.all_objects)
+        if tuple(o.session_uid for o in found) != members:
             return None
-        empties = [objects.get(name) for name in names]
-        if any(e is None or e.session_uid != uid for e, uid in zip(empties, ids)):
-            return None
-        return Empties(empties)
-    return once_per_pass(("planned", collection.session_uid, members, names, ids), None, read)
+        by_id = dict(zip(members, found))
+        empties = [by_id.get(uid) for uid in ids]
+        return None if None in empties else Empties(empties)
+    return once_per_pass(("planned", collection.session_uid, members, ids), None, read)
 
 
 def empties_key(empties) -> tuple:

@@ -29,11 +29,11 @@ class Entry:
     showing_rest: bool = False  # Enabled is off and the rest shape was written
     status: str = ""
     written: np.ndarray | None = None  # (m, 3) float32 positions of the last write; None: take the mesh as is
-    to_local: tuple = ()  # (key, xy part, fixed part) of the plane -> mesh transform, see evaluate
+    to_local: tuple = ()  # (key, xy part, fixed part, turn) of the plane -> mesh transform, see evaluate
     note: str = ""  # what the deformer said of the last frame (not an error), shown as a notice
     depth_weights: np.ndarray | None = None  # (m, p) core.depth.influence at the rest, once a Depth is set
     plan: object = None  # evaluate.Plan: how the last full update can be replayed for a drag of empties
-    empties_seen: tuple = ()  # (Controls' member ids, the bound empties' names, their ids) at their last read
+    empties_seen: tuple = ()  # (Controls' member ids, the bound empties' ids) at their last read
     mesh_image: tuple = ()  # (key, deformer, core.mesh_image.MeshImage) of the replays, see evaluate
 
     def forget_last_write(self) -> None:

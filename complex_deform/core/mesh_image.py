@@ -44,12 +44,20 @@ def supports(deformer) -> bool:
         deformer.compressed is None
 
 
-def _turn(a: np.ndarray, b: np.ndarray) -> complex | None:
-    """``t`` where ``Re(w) a + Im(w) b = (Re(t w), Im(t w), 0)`` for every ``w``, to rounding; else None."""
-    tolerance = 1e-12 * max(np.abs(a).max(), np.abs(b).max())
+def turn_of(linear: np.ndarray) -> complex | None:
+    """``t`` where the rows ``a, b`` of ``linear`` take ``w`` to ``Re(w) a + Im(w) b = (Re(t w), Im(t w), 0)``
+    (a plane flat in its binding's plane), to rounding; else None."""
+    a, b = np.asarray(linear, np.float64)
+    tolerance = 1e-12 * np.abs(linear).max()
     if max(abs(a[2]), abs(b[2]), abs(b[0] + a[1]), abs(b[1] - a[0])) <= tolerance:
         return complex(a[0], a[1])
     return None
+
+
+def add_in_plane(out: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """``out`` (``(m, 3)`` float32, C order) with complex ``moved`` added to its x, y, in place."""
+    np.ndarray(out.shape[:1], np.complex64, buffer=out, strides=out.strides[:1])[:] += moved
+    return out
 
 
 def _fits_w(matrix: np.ndarray) -> bool:
@@ -72,7 +80,7 @@ class MeshImage:
         moved = deformer.product(self.reference)
         base = moved.real[:, None] * a + moved.imag[:, None] * b + np.asarray(constant, np.float64)
         self.base = base.astype(np.float32).ravel()
-        self.weights_t, self.is_complex, self.turn = None, np.iscomplexobj(matrix), _turn(a, b)
+        self.weights_t, self.is_complex, self.turn = None, np.iscomplexobj(matrix), turn_of(linear)
         if self.turn is not None or not _fits_w(matrix):
             self.matrix, self.linear = matrix, np.stack([a, b]).astype(np.float32)
             return
@@ -106,9 +114,7 @@ class MeshImage:
         else:
             moved = real_product(matrix, change)
         if self.turn is not None:
-            out = self.base.reshape(-1, 3).copy()
-            np.ndarray(out.shape[:1], np.complex64, buffer=out, strides=out.strides[:1])[:] += moved  # x + i y
-            return out
+            return add_in_plane(self.base.reshape(-1, 3).copy(), moved)
         out = np.dot(moved.view(matrix.real.dtype).reshape(-1, 2).astype(np.float32, copy=False), self.linear)
         out += self.base.reshape(-1, 3)
         return out

@@ -121,15 +121,15 @@ def test_a_drag_with_the_plane_moved_too_is_a_full_update(scene, ext, monkeypatc
     assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT
 
 
-def test_a_renamed_empty_still_drives_the_plane(scene, ext, monkeypatch):
+def test_a_renamed_empty_still_drives_the_plane(scene, ext):
+    """The plan knows the empties by session id, the full update by pointer: a new name changes nothing."""
     plane, _collection, empties, reference = _bound()
     _drag(empties, 0)
-    full = _full_updates(ext, monkeypatch)
     empties[1].name = "Hand"
-    _drag(empties, 1)
-    assert full  # the plan knew it by its old name: the full update matched it by pointer
-    assert plane.complex_deform.last_error == ""
-    assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT
+    for step in (1, 2):
+        _drag(empties, step)
+        assert plane.complex_deform.last_error == ""
+        assert np.abs(bs.positions(plane) - reference.expected(_world(empties))).max() < TIGHT
 
 
 def test_an_empty_taken_out_of_controls_stops_the_replay_with_the_usual_message(scene, ext):
@@ -168,7 +168,7 @@ CHANGES = {  # (plane, Controls, its empties, another collection, another curve,
     "Cage set to another curve": lambda plane, _c, _e, _other, curve, _x: plane.complex_deform.__setitem__(
         "cage", curve),
     "an object added to Controls": lambda _p, collection, _e, _other, _curve, extra: collection.objects.link(extra),
-    "an empty renamed": lambda _p, _c, empties, _other, _curve, _x: setattr(empties[1], "name", "Hand"),
+    "an empty deleted": lambda _p, _c, empties, _other, _curve, _x: bpy.data.objects.remove(empties[1]),
     "a vertex moved by a script": lambda plane, *_: plane.data.vertices[0].co.__setitem__(2, 0.5),
 }
 
@@ -176,7 +176,7 @@ CHANGES = {  # (plane, Controls, its empties, another collection, another curve,
 @pytest.mark.parametrize("change", CHANGES, ids=list(CHANGES))
 def test_a_replay_itself_refuses_a_plane_whose_inputs_changed(scene, ext, change):
     """Whatever the depsgraph's updates say, a plan is checked against the plane's Controls and Cage,
-    the collection's members, the empties' names and the mesh before it is used (a script can
+    the collection's members (by session id) and the mesh before it is used (a script can
     change these without the depsgraph seeing the plane)."""
     evaluate = importlib.import_module(f"{ext.__name__}.blender.evaluate")
     plane, collection, empties, _reference = _bound()
