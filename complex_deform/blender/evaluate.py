@@ -744,11 +744,12 @@ def update_scene(depsgraph, changed: set[int] | None = None, others: set[int] | 
     full); ``plan``: leave plans for replays (default: on an edit, where ``changed`` is given)."""
     import bpy
 
-    scene_objects = depsgraph.scene.objects
     written = 0
     with frame_inputs.shared_reads(depsgraph):  # planes sharing a cage or Controls read them once
-        for obj in _bound_objects(bpy.data.objects):
-            if scene_objects.get(obj.name) is None:
+        bound = _bound_objects(bpy.data.objects)
+        in_scene = _scene_membership(depsgraph.scene.objects, len(bound))
+        for obj in bound:
+            if not in_scene(obj.name):
                 continue
             if changed is not None and not is_touched(obj, changed):
                 continue
@@ -757,6 +758,14 @@ def update_scene(depsgraph, changed: set[int] | None = None, others: set[int] | 
                 frame_inputs.note_written(obj)
                 written += 1
     return written
+
+
+def _scene_membership(scene_objects, count: int):
+    """Whether a name is one of the scene's objects, for ``count`` lookups: a search of the scene's
+    objects each, or, for more than a few (a layered character), one set of all their names."""
+    if count <= 3:
+        return lambda name: scene_objects.get(name) is not None
+    return set(scene_objects.keys()).__contains__
 
 
 def _bound_objects(objects) -> list:

@@ -247,13 +247,13 @@ def mesh_positions(mesh) -> np.ndarray:
 
 
 def shows(mesh, positions: np.ndarray) -> bool:
-    """True when ``mesh`` holds exactly ``positions`` (``(m, 3)`` float32, bit for bit): read into a kept
-    buffer and compared as bytes, a third of ``mesh_positions`` and ``np.array_equal``."""
+    """True when ``mesh`` holds exactly ``positions`` (``(m, 3)`` float32): read into a kept buffer and
+    compared in place, a third of ``mesh_positions`` and ``np.array_equal``."""
     if len(mesh.vertices) != positions.shape[0]:
         return False
     buffer = _read_buffer(positions.size)
     mesh.attributes["position"].data.foreach_get("vector", buffer)
-    return buffer.tobytes() == np.ascontiguousarray(positions, np.float32).tobytes()
+    return bool((buffer == positions.reshape(-1)).all())  # (a NaN never matches: taken as changed)
 
 
 _buffers: dict[int, np.ndarray] = {}

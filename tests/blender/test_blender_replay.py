@@ -364,3 +364,28 @@ def test_cage_playback_applies_an_animated_depth_of_the_planes_empties(scene, ex
         point.co.x += 0.1
         point.keyframe_insert("co", frame=9)
     _play_an_animated_depth(scene, ext, plane, empties[2])
+
+
+@pytest.mark.parametrize("planes", [2, 5], ids=["a few planes", "a layered character's count"])
+def test_a_plane_in_another_scene_is_left_alone_by_this_scenes_updates(scene, ext, planes):
+    """Each plane's scene is checked (for more than a few, against one set of the scene's names):
+    the planes here follow the drag, the one linked only to another scene keeps its shape."""
+    first, collection, empties, reference = _bound()
+    cage = reference.cage
+    others = [bs.grid(name=f"Part{index}", size=0.5, subdivisions=3, location=(0.2 * index - 0.4, 0.3, 0))
+              for index in range(planes - 1)]
+    for other in others:
+        assert bs.bind(other, cage=cage, controls=collection, method="P2P") == {"FINISHED"}
+    _drag(empties, 0)
+    away = others[-1]
+    elsewhere = bpy.data.scenes.new("Elsewhere")
+    elsewhere.collection.objects.link(away)
+    for user in list(away.users_collection):
+        if user != elsewhere.collection:
+            user.objects.unlink(away)
+    kept = bs.data_positions(away)
+    for step in (1, 2):
+        _drag(empties, step)
+        assert np.abs(bs.positions(first) - reference.expected(_world(empties))).max() < TIGHT, step
+    assert np.abs(bs.data_positions(away) - kept).max() == 0
+    assert all(o.complex_deform.last_error == "" for o in [first, *others[:-1]])
