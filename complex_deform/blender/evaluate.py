@@ -152,12 +152,12 @@ def _rest_inputs(cage, empties, depsgraph, frame_inverse):
     if cage is not None:
         _check_cage_scale(cage, depsgraph)
         world = scene_io.cage_world(cage, depsgraph)
-        cage_xy = scene_io.to_plane(scene_io.transform(frame_inverse, world))
+        cage_xy = scene_io.in_plane(frame_inverse, world)
         _check_cage_area(cage, world, cage_xy)
     controls = axes = np.zeros(0, complex)
     if empties:
         locations, matrices = scene_io.empties_world(empties, depsgraph)
-        controls = scene_io.to_plane(scene_io.transform(frame_inverse, locations))
+        controls = scene_io.in_plane(frame_inverse, locations)
         axes = scene_io.plane_axes(frame_inverse, matrices)
         if np.any(np.abs(axes) < 1e-9):
             raise Fault("a control empty is scaled to zero along its X axis: give every empty a non-zero scale")

@@ -98,7 +98,7 @@ def cage_targets(cage, depsgraph, to_frame: np.ndarray, layout: tuple | None, co
             return None
         if points.shape[0] != count:
             return None
-        targets = scene_io.to_plane(scene_io.transform(to_frame, points))
+        targets = scene_io.in_plane(to_frame, points)
         return targets if (np.abs(targets) <= TARGET_LIMIT).all() else None  # (False for NaN too)
     return once_per_pass(("cage targets", cage.session_uid, to_frame.tobytes(), layout, count), depsgraph, read)
 
@@ -266,7 +266,7 @@ def in_frame(label: tuple, depsgraph, frame_inverse: np.ndarray, points: np.ndar
     """World ``points`` (read as ``label`` says) in a binding frame, as plane coordinates, once per pass
     for planes that share the frame (those bound to one cage).  Do not modify the array."""
     key = ("in frame", label, frame_inverse.tobytes())
-    return once_per_pass(key, depsgraph, lambda: scene_io.to_plane(scene_io.transform(frame_inverse, points)))
+    return once_per_pass(key, depsgraph, lambda: scene_io.in_plane(frame_inverse, points))
 
 
 # --- transforms per pose ----------------------------------------------------

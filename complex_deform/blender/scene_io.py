@@ -34,6 +34,11 @@ def to_plane(points_xyz: np.ndarray) -> np.ndarray:
     return points_xyz[:, 0] + 1j * points_xyz[:, 1]
 
 
+def in_plane(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``to_plane(transform(matrix, points))`` in one product: x + i y of the mapped points."""
+    return np.dot(points, matrix[0, :3] + 1j * matrix[1, :3]) + complex(matrix[0, 3], matrix[1, 3])
+
+
 # --- cage -----------------------------------------------------------------
 
 def cage_problem(cage) -> str | None:
@@ -67,7 +72,7 @@ def cage_problem(cage) -> str | None:
 
 def hidden_from_render(obj) -> bool:
     """Disabled in renders itself or through a collection: render depsgraphs leave it out."""
-    return obj.hide_render or any(collection.hide_render for collection in obj.users_collection)
+    return obj.hide_render or _in_collection_with(obj, "hide_render")
 
 
 def not_evaluated(obj, depsgraph, role: str, fix: str) -> Fault:
@@ -132,7 +137,17 @@ def _geometry_evaluated(obj, depsgraph) -> bool:
         return False
     if depsgraph.mode == "RENDER":
         return not hidden_from_render(obj)
-    return not (obj.hide_viewport or any(collection.hide_viewport for collection in obj.users_collection))
+    return not (obj.hide_viewport or _in_collection_with(obj, "hide_viewport"))
+
+
+def _in_collection_with(obj, flag: str) -> bool:
+    """Whether a collection holding ``obj`` has ``flag`` set: only the flagged collections are searched, by
+    name (``users_collection`` lists every collection's objects, most of a replay's read of a cage)."""
+    import bpy
+
+    name = obj.name
+    collections = (*bpy.data.collections, *(scene.collection for scene in bpy.data.scenes))
+    return any(getattr(collection, flag) and collection.objects.get(name) == obj for collection in collections)
 
 
 _VECTOR = None  # the Vector handle type's enum value, looked up once

@@ -6,6 +6,7 @@ import textwrap
 
 import bpy
 import numpy as np
+import pytest
 from mathutils import Vector
 
 import blender_scene as bs
@@ -102,10 +103,19 @@ def test_saved_file_deforms_identically_in_a_fresh_process(scene, tmp_path):
     assert "Traceback" not in result.stdout + result.stderr
 
 
-def test_a_cage_disabled_in_renders_is_explained_once_not_per_frame(scene, tmp_path, capfd):
+@pytest.mark.parametrize("where", ["on the cage", "on its collection"])
+def test_a_cage_disabled_in_renders_is_explained_once_not_per_frame(scene, tmp_path, capfd, where):
     plane = bs.grid(subdivisions=8)
     cage = bs.bezier_circle(radius=1.8)
-    cage.hide_render = True
+    if where == "on the cage":
+        cage.hide_render = True
+    else:
+        holder = bpy.data.collections.new("Hidden")
+        scene.collection.children.link(holder)
+        holder.objects.link(cage)
+        for user in [c for c in cage.users_collection if c != holder]:
+            user.objects.unlink(cage)
+        holder.hide_render = True
     bs.activate(plane)
     plane.complex_deform.cage = cage
     assert bpy.ops.complex_deform.bind() == {"FINISHED"}

@@ -332,7 +332,20 @@ CAGE_CHANGES = {
         lambda cage, points: cage.modifiers.new("Wave", "WAVE"), ""),
     "a point added": (lambda cage, points: cage.data.splines[0].points.add(1), "points but was bound with"),
     "the curve opened": (lambda cage, points: setattr(cage.data.splines[0], "use_cyclic_u", False), "open curve"),
+    "its collection disabled in viewports": (lambda cage, points: _in_collection(cage, hide_viewport=True),
+                                             "is not in this scene's view layer"),
 }
+
+
+def _in_collection(obj, **flags):
+    """Move ``obj`` into a new collection of the scene with ``flags`` set."""
+    holder = bpy.data.collections.new("Holder")
+    bpy.context.scene.collection.children.link(holder)
+    holder.objects.link(obj)
+    for user in [c for c in obj.users_collection if c != holder]:
+        user.objects.unlink(obj)
+    for name, value in flags.items():
+        setattr(holder, name, value)
 
 
 @pytest.mark.parametrize("change", CAGE_CHANGES, ids=list(CAGE_CHANGES))
