@@ -84,7 +84,7 @@ def steps(ext, obj, depsgraph) -> dict:
             inputs.matrix_world(obj, depsgraph), data.frame), True),
         "    Depth values (first plane)": (lambda: evaluate._control_depths(settings, item), True),
         "  deform: check inputs + product": (lambda: deformer.deform(targets * (1 + 1e-9), derivatives), False),
-        "  to mesh space (float32, (2, 3) transform)": (lambda: evaluate._mesh_local(item, to_local, moved), False),
+        "  to mesh space (float32; a flat plane: added onto x, y)": (lambda: evaluate._mesh_local(item, to_local, moved), False),
         "  mesh image: the product straight to positions": (lambda: image.positions(image.reference * (1 + 1e-9)),
                                                              False),
         "  write positions": (lambda: scene_io.write_positions(mesh, positions, data.keys, data.positions,
