@@ -56,6 +56,22 @@ def empties(locations, collection_name="Controls", parent=None):
     return collection, made
 
 
+def move_to(obj, collection):
+    """Link ``obj`` to ``collection`` only (out of every collection and scene it was in)."""
+    collection.objects.link(obj)
+    for user in [c for c in obj.users_collection if c != collection]:
+        user.objects.unlink(obj)
+
+
+def hidden_collection(obj, **flags):
+    """Move ``obj`` into a new collection of the scene with ``flags`` set (``hide_viewport=True``...)."""
+    holder = bpy.data.collections.new("Holder")
+    bpy.context.scene.collection.children.link(holder)
+    move_to(obj, holder)
+    for name, value in flags.items():
+        setattr(holder, name, value)
+
+
 def ortho_camera(scene, ortho_scale: float, height: float = 5.0):
     """A top-down orthographic camera over the origin, made the scene's camera."""
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))

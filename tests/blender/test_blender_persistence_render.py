@@ -110,12 +110,7 @@ def test_a_cage_disabled_in_renders_is_explained_once_not_per_frame(scene, tmp_p
     if where == "on the cage":
         cage.hide_render = True
     else:
-        holder = bpy.data.collections.new("Hidden")
-        scene.collection.children.link(holder)
-        holder.objects.link(cage)
-        for user in [c for c in cage.users_collection if c != holder]:
-            user.objects.unlink(cage)
-        holder.hide_render = True
+        bs.hidden_collection(cage, hide_render=True)
     bs.activate(plane)
     plane.complex_deform.cage = cage
     assert bpy.ops.complex_deform.bind() == {"FINISHED"}

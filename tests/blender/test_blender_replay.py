@@ -332,20 +332,9 @@ CAGE_CHANGES = {
         lambda cage, points: cage.modifiers.new("Wave", "WAVE"), ""),
     "a point added": (lambda cage, points: cage.data.splines[0].points.add(1), "points but was bound with"),
     "the curve opened": (lambda cage, points: setattr(cage.data.splines[0], "use_cyclic_u", False), "open curve"),
-    "its collection disabled in viewports": (lambda cage, points: _in_collection(cage, hide_viewport=True),
+    "its collection disabled in viewports": (lambda cage, points: bs.hidden_collection(cage, hide_viewport=True),
                                              "is not in this scene's view layer"),
 }
-
-
-def _in_collection(obj, **flags):
-    """Move ``obj`` into a new collection of the scene with ``flags`` set."""
-    holder = bpy.data.collections.new("Holder")
-    bpy.context.scene.collection.children.link(holder)
-    holder.objects.link(obj)
-    for user in [c for c in obj.users_collection if c != holder]:
-        user.objects.unlink(obj)
-    for name, value in flags.items():
-        setattr(holder, name, value)
 
 
 @pytest.mark.parametrize("change", CAGE_CHANGES, ids=list(CAGE_CHANGES))
@@ -391,11 +380,7 @@ def test_a_plane_in_another_scene_is_left_alone_by_this_scenes_updates(scene, ex
         assert bs.bind(other, cage=cage, controls=collection, method="P2P") == {"FINISHED"}
     _drag(empties, 0)
     away = others[-1]
-    elsewhere = bpy.data.scenes.new("Elsewhere")
-    elsewhere.collection.objects.link(away)
-    for user in list(away.users_collection):
-        if user != elsewhere.collection:
-            user.objects.unlink(away)
+    bs.move_to(away, bpy.data.scenes.new("Elsewhere").collection)
     kept = bs.data_positions(away)
     for step in (1, 2):
         _drag(empties, step)
