@@ -247,8 +247,7 @@ def _empty_settings(empties) -> tuple[np.ndarray | None, tuple[bool, ...]]:
             settings = None if empty is None else empty.complex_deform
             values.append(0.0 if settings is None else settings.depth)
             fixed.append(settings is not None and settings.rotation == "FIXED")
-        values = np.array(values)
-        return (values if values.any() else None), tuple(fixed)
+        return (np.array(values) if any(values) else None), tuple(fixed)
     return once_per_pass(("empty settings", *empties_key(empties)[1:]), None, read)
 
 

@@ -35,8 +35,11 @@ def to_plane(points_xyz: np.ndarray) -> np.ndarray:
 
 
 def in_plane(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``to_plane(transform(matrix, points))`` in one product: x + i y of the mapped points."""
-    return np.dot(points, matrix[0, :3] + 1j * matrix[1, :3]) + complex(matrix[0, 3], matrix[1, 3])
+    """``to_plane(transform(matrix, points))`` with x and y alone, viewed as complex: x + i y of the mapped
+    points."""
+    xy = np.dot(points, matrix[:2, :3].T).astype(np.float64, copy=False)
+    xy += matrix[:2, 3]
+    return xy.view(np.complex128).ravel()
 
 
 # --- cage -----------------------------------------------------------------
