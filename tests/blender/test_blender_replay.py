@@ -111,6 +111,30 @@ def test_planes_sharing_a_cage_and_controls_replay_each_its_own_binding(scene, e
     assert [o.complex_deform.last_error for o in (first, second, third)] == ["", "", ""]
 
 
+@pytest.mark.parametrize("overlay", [False, True], ids=["mesh image", "distortion overlay on (no mesh image)"])
+@pytest.mark.parametrize("method", ["P2P", "CAUCHY_GREEN"])
+def test_a_plane_turned_and_scaled_in_its_plane_equals_the_core(scene, ext, method, overlay):
+    """A plane turned about its normal and scaled evenly lies flat in its binding's plane: its frames add the
+    turned, scaled points onto the positions' x, y (a mesh image's and a full update's own form)."""
+    plane = bs.grid(subdivisions=10, location=(0.1, -0.2, 0.0), rotation=(0, 0, 0.6), scale=(1.3, 1.3, 1.3))
+    cage = bs.bezier_circle(radius=2.4)
+    collection, empties = bs.empties(SPOTS)
+    driven_by_empties = method == "P2P"
+    reference = bs.Reference(plane, cage, method.lower(), cage=cage, controls=empties if driven_by_empties else ())
+    assert bs.bind(plane, cage=cage, controls=collection if driven_by_empties else None, method=method) == {"FINISHED"}
+    plane.complex_deform.show_distortion = overlay
+    points = list(cage.data.splines[0].bezier_points)
+    for step in range(4):
+        if driven_by_empties:
+            _drag(empties, step)
+            expected = reference.expected(_world(empties))
+        else:
+            _drag_points(cage, points, step)
+            expected = reference.expected(bs.cage_points_world(cage))
+        assert np.abs(bs.positions(plane) - expected).max() < TIGHT, step
+    assert plane.complex_deform.last_error == ""
+
+
 def test_a_drag_with_the_plane_moved_too_is_a_full_update(scene, ext, monkeypatch):
     plane, _collection, empties, reference = _bound()
     _drag(empties, 0)
