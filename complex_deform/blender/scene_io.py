@@ -109,21 +109,27 @@ def cage_world(cage, depsgraph) -> np.ndarray:
 
 
 def points_are_exact(cage, depsgraph) -> bool:
-    """True when the evaluated curve's own points give what ``to_mesh`` would (no evaluation needed).
+    """True when the evaluated curve's own points, with a Poly curve's relative shape keys mixed in
+    (``spline_points``), give what ``to_mesh`` would (no evaluation needed).
 
-    Anything that moves points during evaluation takes the evaluated path:
-    modifiers (hooks, Geometry Nodes), shape keys, a deforming parent
-    (armature or lattice: a virtual modifier), Edit Mode (the edit points are
-    not in the spline data yet), an Offset, a separate render resolution.
+    Anything else that moves points during evaluation takes the evaluated path:
+    modifiers (hooks, Geometry Nodes), other shape keys, a deforming
+    parent (armature or lattice: a virtual modifier), Edit Mode (the edit points
+    are not in the spline data yet), an Offset, a separate render resolution.
     """
     if cage.type != "CURVE" or not _geometry_evaluated(cage, depsgraph):
         return False  # to_mesh says what is wrong
     curve = cage.data
-    if cage.mode == "EDIT" or len(cage.modifiers) or curve.shape_keys is not None or curve.offset:
+    if cage.mode == "EDIT" or len(cage.modifiers) or curve.offset:
         return False
     splines = curve.splines
     if len(splines) != 1 or not splines[0].use_cyclic_u or splines[0].type not in {"POLY", "BEZIER"}:
         return False  # to_mesh says what is wrong
+    keys = curve.shape_keys
+    if keys is not None and (splines[0].type != "POLY" or not keys.use_relative or cage.show_only_shape_key
+                             or keys.reference_key is None):
+        return False  # (a Poly cage's relative shape keys are mixed as Blender does: spline_points; a
+        # Bézier cage's handles are recomputed from the keyed points, by their handle types)
     if cage.parent is not None and cage.parent_type in {"ARMATURE", "LATTICE"}:
         return False
     return not (depsgraph.mode == "RENDER" and curve.render_resolution_u
@@ -164,13 +170,33 @@ def _spline_polyline(spline) -> np.ndarray:
 
 
 def spline_points(spline) -> tuple[np.ndarray, tuple | None]:
-    """A Poly spline's points ``(k, 3)`` and None, or a cyclic Bézier spline's controls and layout
+    """A Poly spline's points ``(k, 3)`` (with the curve's relative shape keys mixed in: an evaluated
+    spline's own points are the unkeyed ones) and None, or a cyclic Bézier spline's controls and layout
     (``_bezier_controls``), in the object's space."""
     if spline.type != "POLY":
         return _bezier_controls(spline)
+    key = spline.id_data.shape_keys
+    if key is not None:
+        return _shape_key_mix(key, "co", len(spline.points)), None
     co = np.empty(len(spline.points) * 4, dtype=np.float32)
     spline.points.foreach_get("co", co)
     return co.reshape(-1, 4)[:, :3].astype(np.float64), None
+
+
+def _shape_key_mix(key, attribute: str, count: int) -> np.ndarray:
+    """``attribute`` of a one-spline curve's ``count`` points as its relative shape keys mix it, as Blender
+    does: the reference key's, plus each unmuted key's value times its difference from its own relative key."""
+    def read(block) -> np.ndarray:
+        flat = np.empty(count * 3, dtype=np.float32)
+        block.data.foreach_get(attribute, flat)
+        return flat.reshape(-1, 3).astype(np.float64)
+
+    reference = key.reference_key
+    mixed = read(reference)
+    for block in key.key_blocks:
+        if block != reference and not block.mute and block.value:
+            mixed += block.value * (read(block) - read(block.relative_key))
+    return mixed
 
 
 def _bezier_controls(spline) -> tuple[np.ndarray, tuple]:
@@ -178,7 +204,7 @@ def _bezier_controls(spline) -> tuple[np.ndarray, tuple]:
     layout ``("BEZIER", n, resolution, straight segments)``, which fixes the map to its evaluated points."""
     points = spline.bezier_points
     n = len(points)
-    controls = np.empty((n, 3, 3), dtype=np.float32)
+    controls = np.empty((n, 3, 3), dtype=np.float64)
     for index, attribute in enumerate(("handle_left", "co", "handle_right")):
         flat = np.empty(n * 3, dtype=np.float32)
         points.foreach_get(attribute, flat)
@@ -188,7 +214,7 @@ def _bezier_controls(spline) -> tuple[np.ndarray, tuple]:
     points.foreach_get("handle_right_type", right)
     vector = _vector_handle_value()
     straight = (right == vector) & (np.roll(left, -1) == vector)  # segment i: point i to point i + 1
-    return controls.reshape(-1, 3).astype(np.float64), ("BEZIER", n, spline.resolution_u, straight.tobytes())
+    return controls.reshape(-1, 3), ("BEZIER", n, spline.resolution_u, straight.tobytes())
 
 
 def bezier_map(layout: tuple) -> np.ndarray:

@@ -349,6 +349,28 @@ def test_playback_of_animated_cage_points_is_replayed_and_equals_the_core(scene,
                                         lambda: reference.expected(bs.cage_points_world(cage)), range(3, 9))
 
 
+def test_playback_of_a_poly_cages_shape_keys_is_replayed_and_equals_blenders_mix(scene, ext, monkeypatch):
+    """A Poly cage animated the way an artist animates a curve, by shape keys: its relative keys are mixed
+    as Blender mixes them (the reference key, each unmuted key's value times its change from its own
+    relative key; here one relative to another, one muted, one negative), every frame as ``to_mesh`` has it."""
+    plane, cage, points, reference = _cage_bound("CAUCHY_GREEN", "POLY")
+    cage.shape_key_add(name="Basis")
+    lean, bulge, muted = (cage.shape_key_add(name=name) for name in ("Lean", "Bulge", "Muted"))
+    for index, point in enumerate(lean.data):
+        point.co.x += 0.1 * point.co.y
+        bulge.data[index].co = point.co * 1.15  # relative to Lean, below
+        muted.data[index].co.y += 0.5
+    bulge.relative_key, muted.mute = lean, True
+    for frame, values in ((1, (0.0, 0.0, 1.0)), (9, (1.0, -0.4, 1.0))):
+        for block, value in zip((lean, bulge, muted), values):
+            block.slider_min = -1.0
+            block.value = value
+            block.keyframe_insert("value", frame=frame)
+    assert not _played_after_two_frames(scene, ext, monkeypatch, plane,
+                                        lambda: reference.expected(bs.cage_points_world(cage)), range(3, 9))
+    assert plane.complex_deform.last_error == ""
+
+
 CAGE_CHANGES = {
     # Each goes the full way, which follows it or says what is wrong.
     "the cage object moved": (lambda cage, points: setattr(cage, "location", (0.2, 0.1, 0)), ""),
