@@ -368,6 +368,10 @@ def test_playback_of_a_poly_cages_shape_keys_is_replayed_and_equals_blenders_mix
             block.keyframe_insert("value", frame=frame)
     assert not _played_after_two_frames(scene, ext, monkeypatch, plane,
                                         lambda: reference.expected(bs.cage_points_world(cage)), range(3, 9))
+    lean.id_data.animation_data_clear()  # (its keyframes would set the value back)
+    lean.value = 0.3  # the slider dragged
+    bpy.context.view_layer.update()
+    assert np.abs(bs.positions(plane) - reference.expected(bs.cage_points_world(cage))).max() < TIGHT
     assert plane.complex_deform.last_error == ""
 
 
