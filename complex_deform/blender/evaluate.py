@@ -562,8 +562,13 @@ def _plan(settings, item: runtime.Entry, state: FrameState, depsgraph) -> Plan |
     if cage is None or not scene_io.points_are_exact(cage, depsgraph):
         return None
     cage_to_frame, layout = state.frame_inverse @ frame_inputs.matrix_world(cage, depsgraph), _bezier_layout(state.key)
-    count = data.cage.size if layout is None else 3 * layout[1]
-    return Plan(*common, None, cage_to_frame, layout, ("cage targets", cage_to_frame.tobytes(), layout, count))
+    return Plan(*common, None, cage_to_frame, layout,
+                ("cage targets", cage_to_frame.tobytes(), layout, _cage_target_count(data, layout)))
+
+
+def _cage_target_count(data: rest.Rest, layout: tuple | None) -> int:
+    """How many targets a cage plan reads: the bound points, or a Bézier layout's controls and handles."""
+    return data.cage.size if layout is None else 3 * layout[1]
 
 
 def _inputs_ids(settings) -> tuple:
@@ -629,7 +634,8 @@ def _cage_inputs(settings, item: runtime.Entry, plan: Plan, depsgraph):
     cage = settings.cage
     if frame_inputs.cage_problem(cage) or _control_depths(settings, item) is not None:
         return None  # (a Depth on the plane's empties, animated or driven: not in the curve's points)
-    targets = frame_inputs.cage_targets(cage, depsgraph, plan.cage_to_frame, plan.cage_layout, plan.reads[3])
+    targets = frame_inputs.cage_targets(cage, depsgraph, plan.cage_to_frame, plan.cage_layout,
+                                        _cage_target_count(item.rest, plan.cage_layout))
     return None if targets is None else (targets, None, targets)
 
 

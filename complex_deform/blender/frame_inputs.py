@@ -60,7 +60,8 @@ def method_spec(settings):
     """The settings' method spec without reading Method: the enum's value is the stored method number,
     while reading the enum runs the Method list's function (50 us, most of a frame's settings reads)."""
     spec = methods.by_number(settings.get("method"))
-    if spec is not None and (spec.requires is None or once_per_pass(("available", spec.key), None, lambda: spec.available)):
+    if spec is not None and (spec.requires is None or
+                             once_per_pass(("available", spec.key), None, lambda: spec.available)):
         return spec
     return methods.by_blender_id(settings.method)  # unset, or not offered here: the enum says what it shows
 
@@ -78,7 +79,8 @@ def cage_world(cage, depsgraph) -> np.ndarray:
 
 def cage_controls(cage, depsgraph):
     """``scene_io.cage_controls_world``, once per pass (do not modify the array)."""
-    return once_per_pass(("controls of", cage.session_uid), depsgraph, lambda: scene_io.cage_controls_world(cage, depsgraph))
+    return once_per_pass(("controls of", cage.session_uid), depsgraph,
+                         lambda: scene_io.cage_controls_world(cage, depsgraph))
 
 
 def cage_targets(cage, depsgraph, to_frame: np.ndarray, layout: tuple | None, count: int) -> np.ndarray | None:
