@@ -138,3 +138,14 @@ def no_params(method: str, params: dict, allowed=()):
             f"{method}: unknown parameter(s) {', '.join(sorted(unknown))}; "
             f"it accepts {', '.join(allowed) or 'none'}"
         )
+
+
+def real_product(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``matrix @ (x, y)`` of a real matrix and complex ``values``, as complex in the matrix's precision:
+    two matrix-vector products, which BLAS runs 3-4x faster than one by an ``(k, 2)`` array."""
+    dtype = matrix.dtype
+    result = np.empty(matrix.shape[0], np.result_type(dtype, np.complex64))
+    parts = result.view(dtype).reshape(-1, 2)
+    parts[:, 0] = np.dot(matrix, values.real.astype(dtype))
+    parts[:, 1] = np.dot(matrix, values.imag.astype(dtype))
+    return result

@@ -21,7 +21,7 @@ from .errors import InputError
 from .harmonic_coordinates import harmonic
 from .mean_value_coordinates import mean_value
 from .methods import CAGE, CONTROLS, MethodSpec, Parameter
-from ._shared import CHUNK_ENTRIES, check_memory, check_work_memory, exact_on, no_params
+from ._shared import CHUNK_ENTRIES, check_memory, check_work_memory, exact_on, no_params, real_product
 from .moving_least_squares import RigidMLS, mls, working_bytes
 from .geometry import (
     check_distinct,
@@ -173,17 +173,6 @@ class CallableDeformer(Deformer):
             raise InputError("derivatives: rigid MLS takes no derivative targets")
         values = self._check_targets(targets, self.n_targets, "targets")
         return self.engine.deform(values)
-
-
-def real_product(matrix: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """``matrix @ (x, y)`` of a real matrix and complex ``values``, as complex in the matrix's precision:
-    two matrix-vector products, which BLAS runs 3-4x faster than one by an ``(k, 2)`` array."""
-    dtype = matrix.dtype
-    result = np.empty(matrix.shape[0], np.result_type(dtype, np.complex64))
-    parts = result.view(dtype).reshape(-1, 2)
-    parts[:, 0] = np.dot(matrix, values.real.astype(dtype))
-    parts[:, 1] = np.dot(matrix, values.imag.astype(dtype))
-    return result
 
 
 # Targets larger than this are refused: the product of a coordinate row with

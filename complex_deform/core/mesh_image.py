@@ -29,7 +29,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .binding import CallableDeformer, Deformer, real_product
+from ._shared import real_product
+from .binding import CallableDeformer, Deformer
 
 # The largest W (bytes) worth building.  W has 3x the bytes of the complex matrix; it saves a few
 # NumPy calls (10-20 us here), which a cold read of the extra bytes outweighs beyond about 1 MB

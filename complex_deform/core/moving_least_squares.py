@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._shared import chunk_rows, row_chunks
+from ._shared import chunk_rows, real_product, row_chunks
 from .errors import InputError
 from .geometry import COINCIDENT_TOL, as_points, check_distinct, polygon_scale
 
@@ -112,8 +112,10 @@ class RigidMLS:
         alpha = _check_alpha(alpha)
         p = self.control_points.size
         self.dtype = dtype
-        self._rotation = np.empty((z.size, p), dtype=dtype)
-        self._centroid = np.empty((z.size, p), dtype=real_dtype)
+        # Column-major, as Deformer's matrices: a product by one column then reads memory in order
+        # (12321 x 26 at the paper's size: 150 -> 65 us, and the centroids' two products 169 -> 66 us).
+        self._rotation = np.empty((z.size, p), dtype=dtype, order="F")
+        self._centroid = np.empty((z.size, p), dtype=real_dtype, order="F")
         self._offset = np.empty(z.size, dtype=dtype)
         for rows in row_chunks(z.size, p):
             fit = _Fit(self.control_points, z[rows], alpha, rank=2)
@@ -138,15 +140,16 @@ class RigidMLS:
         # the cancellation of large coordinates.
         mean = q.mean()
         shifted = q - mean
-        u = self._rotation @ shifted.astype(self.dtype)
-        xy = self._centroid @ np.stack([shifted.real, shifted.imag], axis=1).astype(self._centroid.dtype)
-        centre = xy[:, 0] + 1j * xy[:, 1] + mean
+        u = np.dot(self._rotation, shifted.astype(self.dtype))
+        centre = real_product(self._centroid, shifted).astype(np.complex128)  # (the mean may be far out)
+        centre += mean
         length = np.abs(u)
         turning = length > 0
-        radius = np.abs(self._offset)
-        arm = self._offset.astype(np.complex128)
-        arm[turning] = u[turning] * (radius[turning] / length[turning])
-        return (centre + arm).astype(self.dtype)
+        arm = u * (np.abs(self._offset) / np.where(turning, length, 1))
+        if not turning.all():
+            arm[~turning] = self._offset[~turning]
+        centre += arm
+        return centre.astype(self.dtype, copy=False)
 
 
 class _Fit:
