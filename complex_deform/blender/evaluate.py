@@ -292,12 +292,10 @@ def _bound_empties(settings, item: runtime.Entry) -> frame_inputs.Empties:
     """
     import bpy
 
-    controls = settings.controls
-    if item.empties_seen and controls is not None:
-        empties = frame_inputs.planned_empties(controls, *item.empties_seen)
-        if empties is not None:
-            return empties
-    names = item.rest.control_names
+    empties = _planned_empties(settings, item)
+    if empties is not None:
+        return empties
+    controls, names = settings.controls, item.rest.control_names
     empties = frame_inputs.bound_empties(settings, names, bpy.data.objects.get)
     problem = frame_inputs.membership_problem(empties, names, controls)
     if problem:
