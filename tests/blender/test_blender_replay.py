@@ -60,15 +60,22 @@ def test_a_drag_of_empties_is_replayed_and_equals_the_core(scene, ext, monkeypat
     assert plane.complex_deform.last_error == ""
 
 
+def _with_a_fixed_control(reference, empties):
+    """P2P's core for ``reference``'s plane with the last empty's rotation Fixed, from the rest state
+    ``reference`` captured at bind (the empties may have moved since)."""
+    fixed = bs.Reference(reference.obj, reference.obj, "p2p", cage=reference.cage, controls=empties,
+                         derivative_targets=np.array([False] * (len(empties) - 1) + [True]))
+    for name in ("frame", "rest_xy", "rest_normal", "controls_xy", "cage_xy"):
+        setattr(fixed, name, getattr(reference, name))
+    return fixed
+
+
 def test_a_fixed_rotation_set_between_drags_is_used_by_the_next_replay(scene, ext, monkeypatch):
     plane, _collection, empties, reference = _bound("P2P")
     _drag(empties, 0)
     empties[2].complex_deform.rotation = "FIXED"  # its update refreshes the plane: a new plan
     rest_axis = complex(1, 0)
-    fixed = bs.Reference(plane, plane, "p2p", cage=reference.cage, controls=empties,
-                         derivative_targets=np.array([False, False, True]))
-    fixed.frame, fixed.rest_xy, fixed.rest_normal = reference.frame, reference.rest_xy, reference.rest_normal
-    fixed.controls_xy, fixed.cage_xy = reference.controls_xy, reference.cage_xy
+    fixed = _with_a_fixed_control(reference, empties)
     _drag(empties, 1)  # (with the echo of that refresh's write: a full update)
     full = _full_updates(ext, monkeypatch)
     empties[2].rotation_euler.z = 0.3
@@ -85,9 +92,7 @@ def test_planes_sharing_a_cage_and_controls_replay_each_its_own_binding(scene, e
     first, collection, empties, reference = _bound("P2P")
     cage, turned = reference.cage, np.array([False, False, True])
     empties[2].complex_deform.rotation = "FIXED"  # for both planes: the first's rest axis is at 0
-    fixed_first = bs.Reference(first, cage, "p2p", cage=cage, controls=empties, derivative_targets=turned)
-    for name in ("frame", "rest_xy", "rest_normal", "controls_xy", "cage_xy"):
-        setattr(fixed_first, name, getattr(reference, name))
+    fixed_first = _with_a_fixed_control(reference, empties)
     empties[2].rotation_euler.z = 0.4
     bpy.context.view_layer.update()
     second = bs.grid(name="Second", size=1.2, subdivisions=9, location=(0.3, -0.2, 0))
