@@ -6,8 +6,9 @@ Speed (issue #10's targets): a playback frame (solve + deform, warm-started
 from the previous frame) at the paper's size (12000 vertices, 272-point cage,
 26 controls) and at the Add Cage default (4000, 24, 6), medians beside P2P's
 frame and bind in the same process.  Quality: on a limb swung 90 degrees, a
-limb pulled 25 % longer (alone, and as the figure's arm) and a fin dragged
-far, the singular values of the Jacobian over the area (a uniform grid inside
+limb pulled 25 % longer (alone, as the figure's arm, and as a standing
+figure's arm), a fin dragged far and the standing figure's leg kicked out,
+the singular values of the Jacobian over the area (a uniform grid inside
 the shape) and the pin error, for P2P, P2P Rigid and MLS Rigid.  The poses
 are shared with the tests.  Drags: one empty dragged on a 24-point cage, where
 P2P Rigid first holds back and how far its pins end from their targets.
@@ -101,7 +102,38 @@ def arm_pulled(factor: float = 1.25) -> Pose:
     return Pose("arm pulled 25 % longer", FIGURE_OUTLINE, 0.15, pose.controls, targets)
 
 
+# A standing figure in a T-pose, firefighter-like: legs, a torso, a head and two arms, each
+# limb a tenth of the area or less; empties where an artist puts Puppet Warp's pins (feet,
+# knees, hips, chest, head, elbows, hands).
+PERSON_OUTLINE = [0.05, 0.45, 0.45 + 1.4j, 0.55 + 1.4j, 0.55, 0.95, 0.95 + 1.5j, 1 + 1.5j, 1 + 2.6j,
+                  2.2 + 2.6j, 2.2 + 2.9j, 1 + 2.9j, 1 + 3j, 0.7 + 3j, 0.7 + 3.5j, 0.3 + 3.5j, 0.3 + 3j, 3j,
+                  2.9j, -1.2 + 2.9j, -1.2 + 2.6j, 2.6j, 1.5j, 0.05 + 1.5j]
+PERSON_CONTROLS = np.array([0.25 + 0.2j, 0.75 + 0.2j, 0.25 + 0.75j, 0.75 + 0.75j, 0.5 + 1.7j, 0.5 + 2.5j,
+                            0.5 + 3.3j, -0.5 + 2.75j, -1.05 + 2.75j, 1.5 + 2.75j, 2.05 + 2.75j])
+PERSON_RIGHT_ARM, PERSON_RIGHT_LEG = [9, 10], [1, 3]  # elbow and hand; foot and knee
+
+
+def person_arm_pulled(factor: float = 1.25) -> Pose:
+    """The standing figure's right arm pulled 25 % longer about its shoulder: a limb that is a
+    small part of a character, against ``arm_pulled`` (a third of the shape) and
+    ``stretched_bar`` (all of it)."""
+    targets = PERSON_CONTROLS.copy()
+    shoulder = 1 + 2.75j
+    targets[PERSON_RIGHT_ARM] = shoulder + factor * (PERSON_CONTROLS[PERSON_RIGHT_ARM] - shoulder)
+    return Pose("person's arm pulled 25 %", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
+
+
+def person_kick(angle: float = np.pi / 3) -> Pose:
+    """The standing figure's right leg kicked out 60 degrees about its hip joint.  (From 75
+    degrees on, whether one jump from the rest pose is held back short of a fold depends on
+    where the vertices fall near the crotch: the map there is close to folding.)"""
+    targets = PERSON_CONTROLS.copy()
+    targets[PERSON_RIGHT_LEG] = turn(PERSON_CONTROLS[PERSON_RIGHT_LEG], 0.75 + 1.45j, angle)
+    return Pose("person's leg kicked 60 deg", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
+
+
 POSES = (figure_arm, stretched_bar, mermaid_fin)
+PERSON_POSES = (person_arm_pulled, person_kick)
 
 
 def fd_singular_values(deform, z, h):
@@ -143,15 +175,15 @@ def quality(pose: Pose, method: str):
 
 
 def quality_table() -> None:
-    print(f"{'pose':<24} {'method':<10} {'in [0.85,1.2]':>13} {'5-95 %':>14} {'min-max':>14} "
+    print(f"{'pose':<27} {'method':<10} {'in [0.85,1.2]':>13} {'5-95 %':>14} {'min-max':>14} "
           f"{'pin error':>10} {'solve':>9}")
-    for make in POSES + (arm_pulled,):
+    for make in POSES + (arm_pulled,) + PERSON_POSES:
         pose = make()
         for method in ("p2p", "p2p_rigid", "mls_rigid"):
             s, pins, seconds = quality(pose, method)
             inside = np.mean((s >= 0.85) & (s <= 1.2))
             lo, hi = np.percentile(s, [5, 95])
-            print(f"{pose.name:<24} {method:<10} {inside:>12.0%} {lo:>6.2f}-{hi:<7.2f} "
+            print(f"{pose.name:<27} {method:<10} {inside:>12.0%} {lo:>6.2f}-{hi:<7.2f} "
                   f"{s.min():>6.2f}-{s.max():<7.2f} {pins:>9.2%} {seconds * 1e3:>6.1f} ms")
 
 

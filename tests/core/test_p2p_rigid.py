@@ -9,7 +9,8 @@ derivative coordinates, and P2P / MLS as the baselines it must beat.
 import numpy as np
 import pytest
 
-from benchmarks.bench_p2p_rigid import POSES, fd_singular_values, figure_arm, mermaid_fin, stretched_bar
+from benchmarks.bench_p2p_rigid import (PERSON_POSES, POSES, fd_singular_values, figure_arm, mermaid_fin,
+                                        person_arm_pulled, stretched_bar)
 from complex_deform.core import bind, cauchy_green, cauchy_green_derivative, live
 from complex_deform.core import p2p_rigid
 from complex_deform.core.p2p import fixed_rotations
@@ -95,6 +96,26 @@ def test_poses_keep_sizes_and_land_the_pins(make):
     # The conformal baseline does measurably worse on the same pose.
     scale = np.abs(bind("p2p", pose.cage, z, pose.controls, derivative=True).deform(pose.targets))
     assert np.mean((scale >= 0.85) & (scale <= 1.2)) < inside - 0.1
+
+
+@pytest.mark.parametrize("make", PERSON_POSES, ids=lambda make: make.__name__)
+def test_a_standing_figure_keeps_its_sizes_when_a_limb_is_pulled_or_kicked(make):
+    pose = make()
+    z = pose.points(0.06)
+    deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, pose.controls]), pose.controls)
+    moved = deformer.deform(pose.targets)
+    assert np.abs(moved[z.size:] - pose.targets).max() < 0.01 * pose.size
+    assert not deformer.status.folded
+    singular = fd_singular_values(lambda w: bind("p2p_rigid", pose.cage, w, pose.controls).deform(pose.targets),
+                                  z, 1e-4 * pose.size)
+    assert np.mean((singular >= 0.85) & (singular <= 1.2)) >= 0.9
+    if make is person_arm_pulled:
+        # The pulled forearm lengthens and keeps its width; conformal P2P widens it as much.
+        forearm = (z.real > 1.6) & (z.real < 2.0)
+        major, minor = singular[forearm].T
+        assert np.median(major) > 1.15 and np.abs(minor - 1).max() < 0.1
+        scale = np.abs(bind("p2p", pose.cage, z[forearm], pose.controls, derivative=True).deform(pose.targets))
+        assert np.median(scale) > 1.15
 
 
 def _no_fold_sweep(monkeypatch=None):
