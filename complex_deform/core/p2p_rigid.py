@@ -599,18 +599,18 @@ class RigidP2P:
         """
         checked = np.flatnonzero(self._checked)
         open_ = np.flatnonzero(~self._certified(self._x, x))
+        # The proved points are safe on the whole segment, so the step is the open ones' alone.
+        rows = checked[open_]
         if open_.size > OPEN_FRACTION * checked.size or len(self._references) >= MAX_REFERENCES:
             phi0, psi0 = self.derivatives()
             phi, psi = self._derivatives_at(x)
-            step = self._fold_step(phi0[checked], psi0[checked], phi[checked], psi[checked])
+            step = self._fold_step(phi0[rows], psi0[rows], phi[rows], psi[rows])
 
             def commit(x_step, step):
                 self._set_reference(x_step, phi0 + step * (phi - phi0), psi0 + step * (psi - psi0))
             return step, commit
         if not open_.size:
             return 1.0, lambda x_step, step: None
-        # The proved points are safe on the whole segment, so the step is the open ones' alone.
-        rows = checked[open_]
         D = self._mesh[1][rows]
         a0, b0 = self._derivatives_at(self._x, D)
         a1, b1 = self._derivatives_at(x, D)
