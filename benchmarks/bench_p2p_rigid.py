@@ -123,13 +123,11 @@ def person_arm_pulled(factor: float = 1.25) -> Pose:
     return Pose("person's arm pulled 25 %", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
 
 
-def person_kick(angle: float = np.pi / 3) -> Pose:
-    """The standing figure's right leg kicked out 60 degrees about its hip joint.  (From 75
-    degrees on, whether one jump from the rest pose is held back short of a fold depends on
-    where the vertices fall near the crotch: the map there is close to folding.)"""
+def person_kick(angle: float = np.pi / 2) -> Pose:
+    """The standing figure's right leg kicked out 90 degrees about its hip joint."""
     targets = PERSON_CONTROLS.copy()
     targets[PERSON_RIGHT_LEG] = turn(PERSON_CONTROLS[PERSON_RIGHT_LEG], 0.75 + 1.45j, angle)
-    return Pose("person's leg kicked 60 deg", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
+    return Pose(f"person's leg kicked {np.degrees(angle):.0f} deg", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
 
 
 POSES = (figure_arm, stretched_bar, mermaid_fin)

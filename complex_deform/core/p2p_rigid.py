@@ -558,10 +558,18 @@ class RigidP2P:
 
     @staticmethod
     def _fold_step(a0, b0, phi, psi) -> float:
-        """The largest step in [0, 1] from the state with ``Phi' = a0``, ``Psi' = b0`` towards
-        ``phi``, ``psi`` that keeps every vertex's ``|Psi'| <= MAX_DILATATION |Phi'|`` (each
-        vertex: a quadratic in the step)."""
+        """How far to go from the state with ``Phi' = a0``, ``Psi' = b0`` towards ``phi``,
+        ``psi``: all the way when every vertex's ``|Psi'| <= MAX_DILATATION |Phi'|`` there,
+        else the largest step in [0, 1] that keeps it on the whole way (each vertex: a
+        quadratic in the step).
+
+        Only the frames are shown, not the straight path between their states, so a vertex
+        that dips past the bound on the way and recovers does not hold the pose back: a
+        reachable pose is reached even from a state that was held back short of a fold.
+        """
         k2 = MAX_DILATATION ** 2
+        if not (k2 * (phi.real ** 2 + phi.imag ** 2) < psi.real ** 2 + psi.imag ** 2).any():
+            return 1.0
         da, db = phi - a0, psi - b0
         gamma = k2 * np.abs(a0) ** 2 - np.abs(b0) ** 2
         beta = k2 * (np.conj(a0) * da).real - (np.conj(b0) * db).real
