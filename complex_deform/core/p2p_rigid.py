@@ -33,9 +33,11 @@ Each frame bounds, per vertex, how far ``Phi'`` and ``Psi'`` can have moved
 since that vertex was last checked exactly (the row norm of ``C'`` times the
 change of the coefficients, over the whole segment to the new state); only
 vertices the bound cannot clear get their rows of ``C'`` evaluated.  A pose
-that breaks it is replaced by the furthest state on the segment from the last
-accepted one that keeps it (the map is linear in ``x``, so each vertex gives
-a quadratic in the step), and ``message`` says so.  Before that, a pose that
+that keeps it is shown whatever the segment from the last state passes through
+(only frames are shown); one that breaks it is replaced by the furthest state
+on the segment from the last accepted one that keeps it all the way (the map is
+linear in ``x``, so each vertex gives a quadratic in the step), and ``message``
+says so.  Before that, a pose that
 turns Fixed controls keeps the pins' positions and holds back the turn
 (bisected): the pins still follow and only the turn stops short.
 """
@@ -598,7 +600,7 @@ class RigidP2P:
         return x if step == 1.0 else self._x if step == 0.0 else self._x + step * (x - self._x)
 
     def _fold_check(self, x):
-        """The largest step from the accepted state towards ``x`` that stays fold-free, and
+        """How far to go from the accepted state towards ``x`` (``_fold_step``), and
         a function ``commit(x_step, step)`` that records the checked points' ``Phi'``, ``Psi'``
         at the state taken (so that the next frame's certificate starts from there).
 
