@@ -78,19 +78,25 @@ def test_a_stretched_limb_keeps_its_width_where_p2p_scales_it():
     assert np.median(scale) > 1.15  # conformal: the width grows with the length
 
 
-@pytest.mark.parametrize("make", POSES, ids=lambda make: make.__name__)
-def test_poses_keep_sizes_and_land_the_pins(make):
-    pose = make()
+def _landed(pose):
+    """The pose's grid points and their singular values by finite differences, once P2P Rigid has
+    landed its pins within 1 % of the shape's size without folding."""
     z = pose.points(0.06)
     deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, pose.controls]), pose.controls)
     moved = deformer.deform(pose.targets)
-    pins = np.abs(moved[z.size:] - pose.targets).max()
-    assert pins < 0.01 * pose.size
+    assert np.abs(moved[z.size:] - pose.targets).max() < 0.01 * pose.size
     assert not deformer.status.folded
+    singular = fd_singular_values(lambda w: bind("p2p_rigid", pose.cage, w, pose.controls).deform(pose.targets),
+                                  z, 1e-4 * pose.size)
+    return z, singular
+
+
+@pytest.mark.parametrize("make", POSES, ids=lambda make: make.__name__)
+def test_poses_keep_sizes_and_land_the_pins(make):
+    pose = make()
+    z, singular = _landed(pose)
     if make is stretched_bar:
         return  # a stretch is not rigid: its length grows by design (the test above)
-    singular = fd_singular_values(lambda w: bind("p2p_rigid", pose.cage, w, pose.controls).deform(pose.targets),
-                                  z, 1e-4 * pose.size).ravel()
     inside = np.mean((singular >= 0.85) & (singular <= 1.2))
     assert inside >= 0.9
     # The conformal baseline does measurably worse on the same pose.
@@ -101,13 +107,7 @@ def test_poses_keep_sizes_and_land_the_pins(make):
 @pytest.mark.parametrize("make", PERSON_POSES, ids=lambda make: make.__name__)
 def test_a_standing_figure_keeps_its_sizes_when_a_limb_is_pulled_or_kicked(make):
     pose = make()
-    z = pose.points(0.06)
-    deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, pose.controls]), pose.controls)
-    moved = deformer.deform(pose.targets)
-    assert np.abs(moved[z.size:] - pose.targets).max() < 0.01 * pose.size
-    assert not deformer.status.folded
-    singular = fd_singular_values(lambda w: bind("p2p_rigid", pose.cage, w, pose.controls).deform(pose.targets),
-                                  z, 1e-4 * pose.size)
+    z, singular = _landed(pose)
     assert np.mean((singular >= 0.85) & (singular <= 1.2)) >= 0.9
     if make is person_arm_pulled:
         # The pulled forearm lengthens and keeps its width; conformal P2P widens it as much.
