@@ -130,6 +130,13 @@ def person_kick(angle: float = np.pi / 2) -> Pose:
     return Pose(f"person's leg kicked {np.degrees(angle):.0f} deg", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
 
 
+def person_arm_raised(angle: float = np.pi / 2) -> Pose:
+    """The standing figure's right arm raised 90 degrees about its shoulder's corner."""
+    targets = PERSON_CONTROLS.copy()
+    targets[PERSON_RIGHT_ARM] = turn(PERSON_CONTROLS[PERSON_RIGHT_ARM], 1 + 2.75j, angle)
+    return Pose(f"person's arm raised {np.degrees(angle):.0f} deg", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
+
+
 POSES = (figure_arm, stretched_bar, mermaid_fin)
 PERSON_POSES = (person_arm_pulled, person_kick)
 

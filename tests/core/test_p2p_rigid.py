@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from benchmarks.bench_p2p_rigid import (PERSON_POSES, POSES, fd_singular_values, figure_arm, mermaid_fin,
-                                        person_arm_pulled, person_kick, stretched_bar)
+                                        person_arm_pulled, person_arm_raised, person_kick, stretched_bar)
 from complex_deform.core import bind, cauchy_green, cauchy_green_derivative, live
 from complex_deform.core import p2p_rigid
 from complex_deform.core.p2p import fixed_rotations
@@ -150,17 +150,19 @@ def test_the_fold_check_is_what_keeps_the_sweep_fold_free(monkeypatch):
     assert determinant.min() < 0
 
 
-@pytest.mark.parametrize("angle, frames, spacing", [(75, 10, 0.04), (90, 1, 0.06), (90, 1, 0.03)])
-def test_a_kick_whose_straight_path_dips_past_the_bound_is_still_reached(angle, frames, spacing):
+@pytest.mark.parametrize("make, angle, frames, spacing", [(person_kick, 75, 10, 0.04), (person_kick, 90, 1, 0.06),
+                                                          (person_kick, 90, 1, 0.03), (person_arm_raised, 90, 1, 0.04)],
+                         ids=["kick 75 in 10 frames", "kick 90, spacing 0.06", "kick 90, spacing 0.03", "arm raised 90"])
+def test_a_pose_whose_straight_path_dips_past_the_bound_is_still_reached(make, angle, frames, spacing):
     """On the straight path from one frame's state to the next, some vertex passes
     |Psi'| > k |Phi'| and recovers: the pose itself is fold-free, so it is shown, not held back
     (checked here by finite differences of the map rebuilt from its public coefficients)."""
-    pose = person_kick(np.radians(angle))
+    pose = make(np.radians(angle))
     z = pose.points(spacing)
     deformer = bind("p2p_rigid", pose.cage, np.concatenate([z, pose.controls]), pose.controls,
                     dtype=np.complex128)
     for frame in range(1, frames + 1):
-        targets = person_kick(np.radians(angle) * frame / frames).targets
+        targets = make(np.radians(angle) * frame / frames).targets
         moved = deformer.deform(targets)
         assert not deformer.status.folded
         assert np.abs(moved[z.size:] - targets).max() < 0.01 * pose.size
