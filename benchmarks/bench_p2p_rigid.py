@@ -102,8 +102,8 @@ def arm_pulled(factor: float = 1.25) -> Pose:
     return Pose("arm pulled 25 % longer", FIGURE_OUTLINE, 0.15, pose.controls, targets)
 
 
-# A standing figure in a T-pose, firefighter-like: legs, a torso, a head and two arms, each
-# limb a tenth of the area or less; empties where an artist puts Puppet Warp's pins (feet,
+# A standing figure in a T-pose, firefighter-like: legs, a torso, a head and two arms (each arm
+# a tenth of the area, each leg a sixth); empties where an artist puts Puppet Warp's pins (feet,
 # knees, hips, chest, head, elbows, hands).
 PERSON_OUTLINE = [0.05, 0.45, 0.45 + 1.4j, 0.55 + 1.4j, 0.55, 0.95, 0.95 + 1.5j, 1 + 1.5j, 1 + 2.6j,
                   2.2 + 2.6j, 2.2 + 2.9j, 1 + 2.9j, 1 + 3j, 0.7 + 3j, 0.7 + 3.5j, 0.3 + 3.5j, 0.3 + 3j, 3j,
