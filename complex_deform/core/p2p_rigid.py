@@ -37,9 +37,9 @@ that keeps it is shown whatever the segment from the last state passes through
 (only frames are shown); one that breaks it is replaced by the furthest state
 on the segment from the last accepted one that keeps it all the way (the map is
 linear in ``x``, so each vertex gives a quadratic in the step), and ``message``
-says so.  Before that, a pose that
-turns Fixed controls keeps the pins' positions and holds back the turn
-(bisected): the pins still follow and only the turn stops short.
+says so.  Before that, a pose that turns Fixed controls keeps the pins'
+positions and holds back the turn (bisected): the pins still follow and only
+the turn stops short.
 """
 
 from __future__ import annotations
