@@ -111,6 +111,7 @@ PERSON_OUTLINE = [0.05, 0.45, 0.45 + 1.4j, 0.55 + 1.4j, 0.55, 0.95, 0.95 + 1.5j,
 PERSON_CONTROLS = np.array([0.25 + 0.2j, 0.75 + 0.2j, 0.25 + 0.75j, 0.75 + 0.75j, 0.5 + 1.7j, 0.5 + 2.5j,
                             0.5 + 3.3j, -0.5 + 2.75j, -1.05 + 2.75j, 1.5 + 2.75j, 2.05 + 2.75j])
 PERSON_RIGHT_ARM, PERSON_RIGHT_LEG = [9, 10], [1, 3]  # elbow and hand; foot and knee
+PERSON_SHOULDER = 1 + 2.75j  # the right arm's corner at the torso
 
 
 def person_arm_pulled(factor: float = 1.25) -> Pose:
@@ -118,8 +119,7 @@ def person_arm_pulled(factor: float = 1.25) -> Pose:
     small part of a character, against ``arm_pulled`` (a third of the shape) and
     ``stretched_bar`` (all of it)."""
     targets = PERSON_CONTROLS.copy()
-    shoulder = 1 + 2.75j
-    targets[PERSON_RIGHT_ARM] = shoulder + factor * (PERSON_CONTROLS[PERSON_RIGHT_ARM] - shoulder)
+    targets[PERSON_RIGHT_ARM] = PERSON_SHOULDER + factor * (PERSON_CONTROLS[PERSON_RIGHT_ARM] - PERSON_SHOULDER)
     return Pose("person's arm pulled 25 %", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
 
 
@@ -133,7 +133,7 @@ def person_kick(angle: float = np.pi / 2) -> Pose:
 def person_arm_raised(angle: float = np.pi / 2) -> Pose:
     """The standing figure's right arm raised 90 degrees about its shoulder's corner."""
     targets = PERSON_CONTROLS.copy()
-    targets[PERSON_RIGHT_ARM] = turn(PERSON_CONTROLS[PERSON_RIGHT_ARM], 1 + 2.75j, angle)
+    targets[PERSON_RIGHT_ARM] = turn(PERSON_CONTROLS[PERSON_RIGHT_ARM], PERSON_SHOULDER, angle)
     return Pose(f"person's arm raised {np.degrees(angle):.0f} deg", PERSON_OUTLINE, 0.1, PERSON_CONTROLS, targets)
 
 
